@@ -1,0 +1,180 @@
+"""``build_tracking_diagram``: the one place where a tracking trial is wired."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pydrake.geometry import (
+    Box,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    ProximityProperties,
+    Role,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from dct_drake import models
+from dct_drake.methods import MethodInputs, make_controller
+from dct_drake.systems.goal import GraspGoal
+from dct_drake.systems.sensing import CollisionMonitor, FramePoseSensor, PoseToVector
+from dct_drake.systems.target import TargetMotionSource
+from dct_drake.target_motion import TargetMotion
+
+PLANT_TIME_STEP_S = 1e-3
+"""Discrete plant step (s)."""
+PD_GAINS = (400.0, 40.0)
+"""Joint PD gains (N m/rad, N m s/rad) of the in-plant actuators; gravity is compensated."""
+OBSTACLE_RGBA = np.array([0.45, 0.45, 0.5, 0.6])
+
+
+@dataclass
+class TrackingDiagram:
+    """A built trial and the handles that the runner and notebooks need."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    model_instance: object
+    target: object
+    controller: object
+    loggers: dict
+    meshcat_visualizer: object = None
+
+
+def _add_obstacles(plant, obstacles):
+    ids = []
+    for obstacle in obstacles:
+        X_WO = obstacle.pose.GetDeterministicValue()
+        shape = Box(*obstacle.size)
+        ids.append(
+            plant.RegisterCollisionGeometry(
+                plant.world_body(), X_WO, shape, obstacle.name, ProximityProperties()
+            )
+        )
+        plant.RegisterVisualGeometry(
+            plant.world_body(), X_WO, shape, obstacle.name, OBSTACLE_RGBA
+        )
+    return ids
+
+
+def _collision_ids(plant, scene_graph, model_instance):
+    """Proximity geometries of the arm and of everything welded to the world."""
+    inspector = scene_graph.model_inspector()
+    robot, environment = [], []
+    for body_index in plant.GetBodyIndices(model_instance):
+        robot += plant.GetCollisionGeometriesForBody(plant.get_body(body_index))
+    for geometry_id in inspector.GetAllGeometryIds(Role.kProximity):
+        frame = inspector.GetFrameId(geometry_id)
+        body = plant.GetBodyFromFrameId(frame)
+        if body is not None and body.model_instance() != model_instance:
+            environment.append(geometry_id)
+    return robot, environment
+
+
+def build_tracking_diagram(scenario, method="dct", *, meshcat=None):
+    """Builds plant, target, controller ``method`` and loggers for one ``scenario``.
+
+    The arm is a discrete MultibodyPlant with PD-controlled actuators and ideal gravity
+    compensation; the controller commands ``[q_d, v_d]``. Loggers sample at the control rate.
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=PLANT_TIME_STEP_S)
+    parser = Parser(plant)
+    models.configure_parser(parser)
+    models.load_workcell(plant, parser=parser)
+    gen3 = plant.GetModelInstanceByName(models.GEN3_MODEL_NAME)
+    _add_obstacles(plant, scenario.obstacles)
+    plant.set_gravity_enabled(gen3, False)
+    kp, kd = PD_GAINS
+    for index in plant.GetJointActuatorIndices():
+        plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=kp, d=kd))
+    plant.Finalize()
+    plant.SetDefaultPositions(gen3, np.asarray(scenario.robot.initial_q, dtype=float))
+    frame_E = plant.GetFrameByName(models.GRASP_FRAME, gen3)
+
+    motion = TargetMotion(
+        scenario.target.initial_pose.GetDeterministicValue(), scenario.target.motion
+    )
+    target = builder.AddNamedSystem(
+        "target",
+        TargetMotionSource(motion=motion, size=scenario.target.size, scene_graph=scene_graph),
+    )
+    builder.Connect(
+        target.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(target.source_id)
+    )
+    goal = builder.AddNamedSystem(
+        "grasp_goal", GraspGoal(X_TG=scenario.grasp_offset.GetDeterministicValue())
+    )
+    builder.Connect(target.GetOutputPort("X_WT"), goal.get_input_port())
+    gripper = builder.AddNamedSystem(
+        "gripper_pose", FramePoseSensor(plant=plant, frame=frame_E, model_instance=gen3)
+    )
+    robot_state = plant.get_state_output_port(gen3)
+    builder.Connect(robot_state, gripper.get_input_port())
+
+    controller = builder.AddNamedSystem(
+        "controller",
+        make_controller(
+            method,
+            MethodInputs(scenario=scenario, plant=plant, model_instance=gen3, frame_E=frame_E),
+        ),
+    )
+    builder.Connect(goal.get_output_port(), controller.GetInputPort("X_WGoal"))
+    builder.Connect(gripper.GetOutputPort("X_WF"), controller.GetInputPort("X_WE"))
+    builder.Connect(robot_state, controller.GetInputPort("robot_state"))
+    builder.Connect(
+        controller.GetOutputPort("desired_state"), plant.get_desired_state_input_port(gen3)
+    )
+
+    robot_ids, environment_ids = _collision_ids(plant, scene_graph, gen3)
+    collisions = builder.AddNamedSystem(
+        "collision_monitor",
+        CollisionMonitor(robot_ids=robot_ids, environment_ids=environment_ids),
+    )
+    builder.Connect(scene_graph.get_query_output_port(), collisions.get_input_port())
+
+    period = 1.0 / scenario.control_rate_hz
+    goal_vector = builder.AddNamedSystem("goal_vector", PoseToVector())
+    builder.Connect(goal.get_output_port(), goal_vector.get_input_port())
+    log_ports = {
+        "X_WE": gripper.GetOutputPort("X_WF_vector"),
+        "X_WGoal": goal_vector.get_output_port(),
+        "robot_state": robot_state,
+        "commanded_velocity": controller.GetOutputPort("commanded_velocity"),
+        "penetration": collisions.get_output_port(),
+    }
+    if controller.HasOutputPort("control_point"):
+        log_ports["control_point"] = controller.GetOutputPort("control_point")
+    loggers = {}
+    for name, port in log_ports.items():
+        loggers[name] = LogVectorOutput(port, builder, publish_period=period)
+        loggers[name].set_name(f"log_{name}")
+
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
+        )
+
+    builder.ExportOutput(target.GetOutputPort("X_WT"), "target.X_WT")
+    builder.ExportOutput(goal.get_output_port(), "target.X_WGoal")
+    builder.ExportOutput(robot_state, "gen3.state_estimated")
+    builder.ExportOutput(gripper.GetOutputPort("X_WF"), "gen3.X_WE")
+    builder.ExportOutput(controller.GetOutputPort("desired_state"), "gen3.desired_state")
+    diagram = builder.Build()
+    diagram.set_name(f"tracking[{method}]")
+    return TrackingDiagram(
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        model_instance=gen3,
+        target=target,
+        controller=controller,
+        loggers=loggers,
+        meshcat_visualizer=visualizer,
+    )

@@ -1,0 +1,44 @@
+"""Controllers selectable by name, each built as a sub-diagram with the same ports.
+
+Every method's factory takes a ``MethodInputs`` and returns a Diagram with
+
+- inputs ``X_WGoal`` (abstract RigidTransform: the grasp goal as the method sees it),
+  ``X_WE`` (abstract RigidTransform: the measured grasp-frame pose) and ``robot_state``
+  (the arm's measured [q, v]);
+- outputs ``desired_state`` ([q_d, v_d] for the plant's PD actuators) and
+  ``commanded_velocity`` (the joint velocities commanded, rad/s).
+
+Further outputs are method-specific (e.g. ``control_point`` for ours).
+"""
+
+from dataclasses import dataclass
+
+from dct_drake.methods import dct as _dct
+
+
+@dataclass(frozen=True, kw_only=True)
+class MethodInputs:
+    """What a method factory needs to build its controller."""
+
+    scenario: object
+    plant: object
+    model_instance: object
+    frame_E: object
+
+
+METHODS = {
+    "dct": _dct.make_dct_controller,
+    "dct-classic-forcing": _dct.make_dct_classic_forcing_controller,
+    "dct-no-timescale": _dct.make_dct_no_timescale_controller,
+}
+
+
+def make_controller(method, inputs):
+    """Builds the controller sub-diagram of ``method`` (a name in ``METHODS``)."""
+    try:
+        factory = METHODS[method]
+    except KeyError:
+        raise ValueError(
+            f"unknown method {method!r}; choose one of {', '.join(sorted(METHODS))}"
+        ) from None
+    return factory(inputs)

@@ -1,0 +1,118 @@
+"""Read-outs of the simulated robot: frame poses and collision checks."""
+
+import numpy as np
+
+from pydrake.common.value import Value
+from pydrake.geometry import QueryObject
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+
+def pose_to_vector(X):
+    """Flattens a pose into 12 numbers: p (3), then R row-major (9)."""
+    return np.concatenate([X.translation(), X.rotation().matrix().ravel()])
+
+
+def vector_to_poses(rows):
+    """Splits (n, 12) logged pose vectors back into positions (n, 3) and rotations (n, 3, 3)."""
+    rows = np.asarray(rows)
+    return rows[:, :3], rows[:, 3:].reshape(-1, 3, 3)
+
+
+class FramePoseSensor(LeafSystem):
+    """Pose ``X_WF`` of one plant frame, computed from the plant's state.
+
+    .. pydrake_system::
+
+        name: FramePoseSensor
+        input_ports:
+        - robot_state
+        output_ports:
+        - X_WF
+        - X_WF_vector
+
+    ``robot_state`` is the state of the plant's model instance that the frame moves with;
+    ``X_WF_vector`` is the same pose as 12 numbers (see ``pose_to_vector``), for loggers.
+    """
+
+    def __init__(self, *, plant, frame, model_instance):
+        super().__init__()
+        self._plant = plant
+        self._frame = frame
+        self._instance = model_instance
+        self._plant_context = plant.CreateDefaultContext()
+        num_states = plant.num_multibody_states(model_instance)
+        self.DeclareVectorInputPort("robot_state", num_states)
+        self.DeclareAbstractOutputPort(
+            "X_WF", lambda: Value(RigidTransform()), self._calc_pose
+        )
+        self.DeclareVectorOutputPort("X_WF_vector", 12, self._calc_vector)
+
+    def _pose(self, context):
+        state = self.get_input_port(0).Eval(context)
+        nq = self._plant.num_positions(self._instance)
+        self._plant.SetPositions(self._plant_context, self._instance, state[:nq])
+        return self._frame.CalcPoseInWorld(self._plant_context)
+
+    def _calc_pose(self, context, output):
+        output.set_value(self._pose(context))
+
+    def _calc_vector(self, context, output):
+        output.SetFromVector(pose_to_vector(self._pose(context)))
+
+
+class CollisionMonitor(LeafSystem):
+    """Flags penetration between the robot's geometry and the environment's.
+
+    .. pydrake_system::
+
+        name: CollisionMonitor
+        input_ports:
+        - query_object
+        output_ports:
+        - penetration
+
+    ``penetration`` is the largest penetration depth (m) over the watched pairs, 0 when
+    nothing touches. Pairs are one geometry of ``robot_ids`` against one of
+    ``environment_ids``; SceneGraph's collision filters still apply.
+    """
+
+    def __init__(self, *, robot_ids, environment_ids):
+        super().__init__()
+        self._robot = frozenset(robot_ids)
+        self._environment = frozenset(environment_ids)
+        self.DeclareAbstractInputPort("query_object", Value(QueryObject()))
+        self.DeclareVectorOutputPort("penetration", 1, self._calc_penetration)
+
+    def _calc_penetration(self, context, output):
+        query = self.get_input_port(0).Eval(context)
+        depth = 0.0
+        for pair in query.ComputePointPairPenetration():
+            a, b = pair.id_A, pair.id_B
+            if (a in self._robot and b in self._environment) or (
+                b in self._robot and a in self._environment
+            ):
+                depth = max(depth, pair.depth)
+        output.SetAtIndex(0, depth)
+
+
+class PoseToVector(LeafSystem):
+    """An abstract RigidTransform as 12 numbers (see ``pose_to_vector``), for loggers.
+
+    .. pydrake_system::
+
+        name: PoseToVector
+        input_ports:
+        - X
+        output_ports:
+        - vector
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._pose = self.DeclareAbstractInputPort("X", Value(RigidTransform()))
+        self.DeclareVectorOutputPort(
+            "vector", 12, lambda context, out: out.SetFromVector(
+                pose_to_vector(self._pose.Eval(context))
+            )
+        )

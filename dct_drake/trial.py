@@ -1,0 +1,112 @@
+"""One tracking trial: build, simulate, collect the logs, compute the metrics, write outputs."""
+
+from dataclasses import dataclass
+import json
+from pathlib import Path
+import time
+
+import numpy as np
+
+from pydrake.systems.analysis import Simulator
+
+from dct_drake.diagram import build_tracking_diagram
+from dct_drake.metrics import TrialLog, compute_metrics
+from dct_drake.scenario import disturbance_end_s
+from dct_drake.systems.sensing import vector_to_poses
+
+
+@dataclass
+class TrialResult:
+    """Metrics and time series of one trial."""
+
+    metrics: object
+    """``dct_drake.metrics.TrialMetrics``."""
+    log: TrialLog
+    series: dict
+    """Every logged signal by name: ``t`` (n,) and the logger's data as (n, size) arrays."""
+
+
+def _series(tracking, context):
+    series = {}
+    for name, logger in tracking.loggers.items():
+        log = logger.FindLog(context)
+        series[name] = log.data().T.copy()
+        series.setdefault("t", log.sample_times().copy())
+    return series
+
+
+def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_html=False):
+    """Runs ``method`` on ``scenario`` for ``scenario.duration_s`` of simulated time.
+
+    ``seed`` defaults to the scenario's; every random stream of the trial derives from it, so
+    the same seed replays the same target and noise for every method.
+    """
+    seed = scenario.seed if seed is None else int(seed)
+    tracking = build_tracking_diagram(scenario, method, meshcat=meshcat)
+    simulator = Simulator(tracking.diagram)
+    context = simulator.get_mutable_context()
+    if record_html and tracking.meshcat_visualizer is not None:
+        tracking.meshcat_visualizer.StartRecording()
+    start = time.perf_counter()
+    simulator.Initialize()
+    simulator.AdvanceTo(scenario.duration_s)
+    wall_time_s = time.perf_counter() - start
+    if record_html and tracking.meshcat_visualizer is not None:
+        tracking.meshcat_visualizer.StopRecording()
+        tracking.meshcat_visualizer.PublishRecording()
+
+    series = _series(tracking, context)
+    nq = tracking.plant.num_positions(tracking.model_instance)
+    p_WG, R_WG = vector_to_poses(series["X_WE"])
+    p_WGoal, R_WGoal = vector_to_poses(series["X_WGoal"])
+    log = TrialLog(
+        t=series["t"],
+        p_WG=p_WG,
+        R_WG=R_WG,
+        p_WGoal=p_WGoal,
+        R_WGoal=R_WGoal,
+        v_commanded=series["commanded_velocity"],
+        v_measured=series["robot_state"][:, nq:],
+        collision=series["penetration"][:, 0] > 0.0,
+        target_lost=False,
+        wall_time_s=wall_time_s,
+    )
+    metrics = compute_metrics(
+        log,
+        position_tolerance_m=scenario.success.position_tolerance_m,
+        orientation_tolerance=scenario.success.orientation_tolerance,
+        disturbance_end_s=disturbance_end_s(scenario),
+        scenario=scenario.name,
+        method=method,
+        seed=seed,
+    )
+    return TrialResult(metrics=metrics, log=log, series=series)
+
+
+def summary_line(metrics):
+    """A one-line human summary of a trial."""
+    m = metrics
+    settle = "not settled" if not m.settled else f"settled {m.duration_s:.2f} s"
+    rtf = "" if m.realtime_factor is None else f", {m.realtime_factor:.1f}x real time"
+    return (
+        f"{m.scenario} [{m.method}, seed {m.seed}]: "
+        f"{'SUCCESS' if m.success else 'FAILURE'}, {settle}, "
+        f"error {m.position_error_mm:.2f} mm, APE {m.ape:.4f}, "
+        f"OS/OC {m.overshoot_oscillation}, collision {'yes' if m.collision else 'no'}, "
+        f"max joint speed {m.max_joint_speed_rad_s:.3f} rad/s cmd / "
+        f"{m.max_measured_joint_speed_rad_s:.3f} measured{rtf}"
+    )
+
+
+def write_trial_outputs(result, out_dir, *, plots=True):
+    """Writes ``metrics.json``, ``log.npz`` and (optionally) the plots into ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "metrics.json").write_text(json.dumps(result.metrics.to_dict(), indent=2) + "\n")
+    np.savez_compressed(out_dir / "log.npz", **result.series)
+    if plots:
+        from dct_drake.plots import plot_paths, plot_tracking_errors
+
+        plot_tracking_errors(result, out_dir / "tracking_error.png")
+        plot_paths(result, out_dir / "paths.png")
+    return out_dir
