@@ -1,0 +1,357 @@
+"""A simulated RealSense-class wrist camera that measures target keypoints (numpy + OpenCV).
+
+The camera frame C follows Drake's ``RgbdSensor`` (and OpenCV's) convention: +z forward
+(optical axis), +x right, +y down in the image. So a pose that ``cv2.solvePnP`` returns is
+directly Drake's ``X_CT``.
+
+What is modelled, per frame: Gaussian pixel noise on each keypoint, stereo depth noise that grows
+with the square of range (``sigma_Z = s Z^2 / (f B)``, the D400 RMS model), per-keypoint gross
+outliers, whole-frame dropout, a frame rate and a delivery latency. Depth is taken as aligned to
+the colour image (as the RealSense SDK's aligned depth stream provides), so a keypoint's depth is
+its camera-frame z. No image is rendered: keypoints are projected geometrically, which is what a
+perfect detector would report before noise.
+
+Every frame's noise is drawn from a generator seeded by ``(seed, frame index)``, so a trial
+replays bit-identically no matter how many other frames or cameras ran before it.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+import math
+
+import cv2
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+
+def _require(condition, cls, field_name, problem):
+    if not condition:
+        raise ValueError(f"{cls}.{field_name}: {problem}")
+
+
+@dataclass(kw_only=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics [px] of the colour stream, no distortion.
+
+    Defaults: Kinova Gen3 vision module, 640x480 colour, Kinova's default calibration.
+    """
+
+    width: int = 640
+    height: int = 480
+    fx: float = 653.68
+    fy: float = 651.86
+    cx: float = 311.75
+    cy: float = 232.40
+
+    def __post_init__(self):
+        name = type(self).__name__
+        for f in ("width", "height"):
+            value = getattr(self, f)
+            _require(int(value) == value and value > 0, name, f,
+                     f"must be a positive integer, got {value!r}")
+        for f in ("fx", "fy"):
+            value = getattr(self, f)
+            _require(math.isfinite(value) and value > 0, name, f,
+                     f"must be finite and > 0 px, got {value!r}")
+        for f in ("cx", "cy"):
+            value = getattr(self, f)
+            _require(math.isfinite(value), name, f, f"must be finite, got {value!r}")
+
+    @property
+    def K(self) -> np.ndarray:
+        """The 3x3 camera matrix."""
+        return np.array([[self.fx, 0.0, self.cx],
+                         [0.0, self.fy, self.cy],
+                         [0.0, 0.0, 1.0]])
+
+
+@dataclass(kw_only=True)
+class CameraNoise:
+    """Measurement noise of the keypoint detector and the stereo depth."""
+
+    pixel_sigma_px: float = 0.5
+    """Standard deviation of each pixel coordinate [px]."""
+    depth_subpixel_px: float = 0.08
+    """Stereo subpixel disparity error s [px] of ``sigma_Z = s Z^2 / (f B)``."""
+    depth_baseline_m: float = 0.050
+    """Stereo baseline B [m] (D435: 50 mm)."""
+    depth_focal_px: float | None = None
+    """Focal length f [px] of the depth model; None uses the colour intrinsics' fx."""
+    dropout_rate: float = 0.0
+    """Probability that a whole frame is lost (no measurement) [0, 1]."""
+    outlier_rate: float = 0.0
+    """Probability that a keypoint is a gross outlier [0, 1]."""
+    outlier_px: float = 40.0
+    """Pixel displacement of an outlier, in a uniformly random direction [px]."""
+
+    def __post_init__(self):
+        name = type(self).__name__
+        for f in ("pixel_sigma_px", "depth_subpixel_px", "outlier_px"):
+            value = getattr(self, f)
+            _require(math.isfinite(value) and value >= 0, name, f,
+                     f"must be finite and >= 0, got {value!r}")
+        _require(math.isfinite(self.depth_baseline_m) and self.depth_baseline_m > 0, name,
+                 "depth_baseline_m", f"must be finite and > 0 m, got {self.depth_baseline_m!r}")
+        if self.depth_focal_px is not None:
+            _require(math.isfinite(self.depth_focal_px) and self.depth_focal_px > 0, name,
+                     "depth_focal_px", f"must be None or > 0 px, got {self.depth_focal_px!r}")
+        for f in ("dropout_rate", "outlier_rate"):
+            value = getattr(self, f)
+            _require(0.0 <= value <= 1.0, name, f, f"must be in [0, 1], got {value!r}")
+
+    def depth_sigma_m(self, Z, focal_px):
+        """RMS depth error [m] at range ``Z`` [m]: ``s Z^2 / (f B)``."""
+        f = self.depth_focal_px if self.depth_focal_px is not None else focal_px
+        return self.depth_subpixel_px * np.square(Z) / (f * self.depth_baseline_m)
+
+
+def project(intrinsics: CameraIntrinsics, p_CP, *, min_depth_m: float = 0.07):
+    """Projects points ``p_CP`` (n, 3) [m] in the camera frame to pixels.
+
+    Returns ``(uv, visible)``: ``uv`` (n, 2) [px] from ``cv2.projectPoints`` (no distortion),
+    and ``visible`` (n,) True where the point is at depth >= ``min_depth_m`` and inside the
+    image, ``0 <= u < width`` and ``0 <= v < height``. Points behind the camera still get a
+    (meaningless) uv; use ``visible``.
+    """
+    p_CP = _as_points(p_CP, "p_CP")
+    if len(p_CP) == 0:
+        return np.zeros((0, 2)), np.zeros(0, dtype=bool)
+    uv, _ = cv2.projectPoints(p_CP.reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
+                              intrinsics.K, None)
+    uv = uv.reshape(-1, 2)
+    visible = ((p_CP[:, 2] >= min_depth_m)
+               & (uv[:, 0] >= 0) & (uv[:, 0] < intrinsics.width)
+               & (uv[:, 1] >= 0) & (uv[:, 1] < intrinsics.height))
+    return uv, visible
+
+
+def back_project(intrinsics: CameraIntrinsics, uv, depth):
+    """Camera-frame points (n, 3) [m] from pixels ``uv`` (n, 2) and depths (n,) [m] (z)."""
+    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+    depth = np.asarray(depth, dtype=float).reshape(-1)
+    if len(uv) == 0:
+        return np.zeros((0, 3))
+    xy = cv2.undistortPoints(uv.reshape(-1, 1, 2), intrinsics.K, None).reshape(-1, 2)
+    return np.column_stack([xy * depth[:, None], depth])
+
+
+def _as_points(p, name):
+    p = np.asarray(p, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"{name}: expected an (n, 3) array of points, got shape {p.shape}")
+    return p
+
+
+def _as_rigid_transform(X, name):
+    if isinstance(X, RigidTransform):
+        return X
+    try:
+        R, p = X
+        return RigidTransform(RotationMatrix(np.asarray(R, dtype=float)),
+                              np.asarray(p, dtype=float).reshape(3))
+    except Exception as e:
+        raise ValueError(f"{name}: expected a RigidTransform or (R (3x3), p (3,)): {e}") from e
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Frame:
+    """One camera measurement of n target keypoints.
+
+    Unmeasured entries (keypoint out of view, or the whole frame dropped) are NaN.
+    """
+
+    index: int
+    """Frame number k; captured at about k / frame_rate_hz."""
+    t_capture: float
+    """Time the image was exposed [s]; the time the measurement refers to."""
+    t_delivery: float
+    """Time the measurement reaches the controller [s] (capture + latency)."""
+    valid: bool
+    """False when the frame was dropped: nothing in it is measured."""
+    uv: np.ndarray
+    """Measured pixels (n, 2) [px]."""
+    depth: np.ndarray
+    """Measured depth (camera z) of each keypoint (n,) [m]."""
+    p_CK: np.ndarray
+    """Keypoints back-projected from measured pixel and depth, camera frame (n, 3) [m]."""
+    keypoint_valid: np.ndarray
+    """(n,) True where the keypoint was measured (visible, and the frame not dropped)."""
+    X_CT: RigidTransform | None = None
+    """Target pose from PnP on the measured pixels, or None (no model, < 4 points, failure)."""
+    pnp_inliers: np.ndarray | None = None
+    """(n,) True for keypoints PnP kept (all valid ones unless RANSAC rejected some)."""
+    reprojection_rms_px: float = math.nan
+    """RMS reprojection error of the PnP pose over its inliers [px]."""
+    X_WC: RigidTransform | None = None
+    """Camera pose at capture, as the robot's kinematics knew it (not a target measurement)."""
+
+    @property
+    def num_valid(self) -> int:
+        return int(np.count_nonzero(self.keypoint_valid))
+
+
+class FrameScheduler:
+    """Frame timing: capture at ``t = k / frame_rate_hz``, delivery at capture + latency.
+
+    Holds the frames not yet superseded; ``latest_delivered`` forgets those older than the
+    frame it returns, so queries must move forward in time.
+    """
+
+    def __init__(self, *, frame_rate_hz: float = 30.0, latency_s: float = 0.030):
+        _require(math.isfinite(frame_rate_hz) and frame_rate_hz > 0, "FrameScheduler",
+                 "frame_rate_hz", f"must be finite and > 0 Hz, got {frame_rate_hz!r}")
+        _require(math.isfinite(latency_s) and latency_s >= 0, "FrameScheduler", "latency_s",
+                 f"must be finite and >= 0 s, got {latency_s!r}")
+        self.frame_rate_hz = float(frame_rate_hz)
+        self.latency_s = float(latency_s)
+        self._frames = deque()
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.frame_rate_hz
+
+    def frame_index(self, t: float) -> int:
+        """Index of the nearest capture instant to ``t`` (t = k / frame_rate_hz)."""
+        return int(round(t * self.frame_rate_hz))
+
+    def capture_time(self, k: int) -> float:
+        return k / self.frame_rate_hz
+
+    def delivery_time(self, t_capture: float) -> float:
+        return t_capture + self.latency_s
+
+    def push(self, frame: Frame):
+        """Queues a captured frame; capture times must increase."""
+        if self._frames and frame.t_capture <= self._frames[-1].t_capture:
+            raise ValueError(
+                f"FrameScheduler.push: t_capture {frame.t_capture} is not after the previous "
+                f"frame's {self._frames[-1].t_capture}")
+        self._frames.append(frame)
+
+    def latest_delivered(self, t: float) -> Frame | None:
+        """The newest frame with ``t_delivery <= t``, or None."""
+        for i in range(len(self._frames) - 1, -1, -1):
+            if self._frames[i].t_delivery <= t:
+                for _ in range(i):
+                    self._frames.popleft()
+                return self._frames[0]
+        return None
+
+
+class SimulatedCamera:
+    """A wrist camera that measures known target keypoints with noise, dropout and latency.
+
+    ``capture`` makes the frame for one capture instant and queues it; ``latest_delivered``
+    returns what the controller may see at a given time.
+    """
+
+    def __init__(self, intrinsics: CameraIntrinsics | None = None,
+                 noise: CameraNoise | None = None, *, seed: int,
+                 frame_rate_hz: float = 30.0, latency_s: float = 0.030,
+                 min_depth_m: float = 0.07, ransac_reprojection_px: float = 3.0,
+                 min_pnp_points: int = 4):
+        self.intrinsics = intrinsics if intrinsics is not None else CameraIntrinsics()
+        self.noise = noise if noise is not None else CameraNoise()
+        _require(int(seed) == seed and seed >= 0, "SimulatedCamera", "seed",
+                 f"must be a non-negative integer, got {seed!r}")
+        _require(min_pnp_points >= 4, "SimulatedCamera", "min_pnp_points",
+                 f"must be >= 4 (3 points give up to four poses), got {min_pnp_points!r}")
+        self.seed = int(seed)
+        self.min_depth_m = float(min_depth_m)
+        self.ransac_reprojection_px = float(ransac_reprojection_px)
+        self.min_pnp_points = int(min_pnp_points)
+        self.scheduler = FrameScheduler(frame_rate_hz=frame_rate_hz, latency_s=latency_s)
+
+    def project(self, p_CP):
+        """See :func:`project`."""
+        return project(self.intrinsics, p_CP, min_depth_m=self.min_depth_m)
+
+    def _rng(self, k: int) -> np.random.Generator:
+        return np.random.default_rng(np.random.SeedSequence(entropy=self.seed, spawn_key=(k,)))
+
+    def capture(self, t: float, X_WC, p_WK, *, p_TK=None, queue: bool = True) -> Frame:
+        """Measures world keypoints ``p_WK`` (n, 3) [m] from camera pose ``X_WC`` at time t.
+
+        ``p_TK`` (n, 3) are the same keypoints in the target frame T (the detector's model);
+        given them, the frame also carries the PnP pose ``X_CT``. With ``queue`` the frame is
+        also handed to the scheduler for delayed delivery.
+        """
+        if not (math.isfinite(t) and t >= 0):
+            raise ValueError(f"SimulatedCamera.capture: t must be finite and >= 0, got {t!r}")
+        X_WC = _as_rigid_transform(X_WC, "X_WC")
+        p_WK = _as_points(p_WK, "p_WK")
+        n = len(p_WK)
+        if p_TK is not None:
+            p_TK = _as_points(p_TK, "p_TK")
+            if len(p_TK) != n:
+                raise ValueError(f"p_TK: has {len(p_TK)} points but p_WK has {n}")
+        k = self.scheduler.frame_index(t)
+        rng = self._rng(k)
+        # A fixed draw layout, so each keypoint's noise depends only on (seed, k, i).
+        dropped = rng.random() < self.noise.dropout_rate
+        pixel_noise = rng.standard_normal((n, 2)) * self.noise.pixel_sigma_px
+        depth_unit_noise = rng.standard_normal(n)
+        is_outlier = rng.random(n) < self.noise.outlier_rate
+        outlier_angle = rng.uniform(0.0, 2.0 * np.pi, n)
+
+        p_CK_true = X_WC.inverse().multiply(p_WK.T).T
+        uv_true, visible = self.project(p_CK_true)
+        uv = uv_true + pixel_noise
+        uv[is_outlier] += self.noise.outlier_px * np.column_stack(
+            [np.cos(outlier_angle), np.sin(outlier_angle)])[is_outlier]
+        Z = p_CK_true[:, 2]
+        depth = Z + depth_unit_noise * self.noise.depth_sigma_m(Z, self.intrinsics.fx)
+        keypoint_valid = visible & (not dropped)
+        uv[~keypoint_valid] = np.nan
+        depth[~keypoint_valid] = np.nan
+        p_CK = np.full((n, 3), np.nan)
+        p_CK[keypoint_valid] = back_project(self.intrinsics, uv[keypoint_valid],
+                                            depth[keypoint_valid])
+
+        X_CT, inliers, rms = None, None, math.nan
+        if p_TK is not None and not dropped:
+            X_CT, inliers, rms = self._solve_pnp(p_TK, uv, keypoint_valid)
+        frame = Frame(index=k, t_capture=float(t),
+                      t_delivery=self.scheduler.delivery_time(float(t)),
+                      valid=not dropped, uv=uv, depth=depth, p_CK=p_CK,
+                      keypoint_valid=keypoint_valid, X_CT=X_CT, pnp_inliers=inliers,
+                      reprojection_rms_px=rms, X_WC=X_WC)
+        if queue:
+            self.scheduler.push(frame)
+        return frame
+
+    def latest_delivered(self, t: float) -> Frame | None:
+        """The newest queued frame delivered by time t, or None."""
+        return self.scheduler.latest_delivered(t)
+
+    def _solve_pnp(self, p_TK, uv, keypoint_valid):
+        index = np.flatnonzero(keypoint_valid)
+        if len(index) < self.min_pnp_points:
+            return None, None, math.nan
+        K = self.intrinsics.K
+        obj = np.ascontiguousarray(p_TK[index]).reshape(-1, 1, 3)
+        img = np.ascontiguousarray(uv[index]).reshape(-1, 1, 2)
+        inliers = np.zeros(len(uv), dtype=bool)
+        # SQPnP: globally optimal, planar or not, >= 3 points (ITERATIVE needs >= 6
+        # non-planar points for its DLT start).
+        if self.noise.outlier_rate > 0:
+            ok, rvec, tvec, kept = cv2.solvePnPRansac(
+                obj, img, K, None, reprojectionError=self.ransac_reprojection_px,
+                iterationsCount=100, confidence=0.999, flags=cv2.SOLVEPNP_SQPNP)
+            if not ok or kept is None or len(kept) < self.min_pnp_points:
+                return None, None, math.nan
+            kept = kept.reshape(-1)
+        else:
+            ok, rvec, tvec = cv2.solvePnP(obj, img, K, None, flags=cv2.SOLVEPNP_SQPNP)
+            if not ok:
+                return None, None, math.nan
+            kept = np.arange(len(index))
+        rvec, tvec = cv2.solvePnPRefineLM(obj[kept], img[kept], K, None, rvec, tvec)
+        inliers[index[kept]] = True
+        reproj, _ = cv2.projectPoints(obj[kept], rvec, tvec, K, None)
+        rms = float(np.sqrt(np.mean(np.sum((reproj - img[kept]) ** 2, axis=-1))))
+        R_CT, _ = cv2.Rodrigues(rvec)
+        X_CT = RigidTransform(RotationMatrix(R_CT), tvec.reshape(3))
+        return X_CT, inliers, rms

@@ -1,0 +1,176 @@
+"""Where the dct-drake models live and how to load them offline.
+
+The project ships its own Kinova Gen3 URDF and work-cell directives in the package
+``dct_drake_models`` (``models/package.xml``). Every model URI is
+``package://dct_drake_models/...``, resolved through the parser's package map, so loading
+never touches the network (Drake's own remote model package is downloaded at run time).
+
+Frames, geometry and the numbers behind the URDF are documented in ``models/README.md``.
+"""
+
+import importlib.resources
+import os
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import (
+    LoadModelDirectives,
+    ModelDirectives,
+    Parser,
+    ProcessModelDirectives,
+)
+from pydrake.multibody.tree import ModelInstanceIndex
+
+PACKAGE_NAME = "dct_drake_models"
+GEN3_URDF = f"package://{PACKAGE_NAME}/kinova_gen3/gen3_7dof.urdf"
+TABLE_SDF = f"package://{PACKAGE_NAME}/table.sdf"
+WORKCELL_DIRECTIVES = f"package://{PACKAGE_NAME}/workcell.dmd.yaml"
+
+GEN3_MODEL_NAME = "gen3"
+JOINT_NAMES = tuple(f"joint_{i}" for i in range(1, 8))
+ACTUATOR_NAMES = tuple(f"{name}_motor" for name in JOINT_NAMES)
+
+BASE_FRAME = "base_link"
+END_EFFECTOR_FRAME = "end_effector_link"
+GRASP_FRAME = "grasp_frame"
+CAMERA_COLOR_FRAME = "camera_color_frame"
+CAMERA_DEPTH_FRAME = "camera_depth_frame"
+
+# grasp_frame is end_effector_link translated this far along its +z (out of the flange) [m].
+GRASP_OFFSET = 0.13
+
+# Kinova's "Home" configuration [rad]; joint 4 = 230 deg written as -130 deg (within +-2.57).
+HOME_Q = np.deg2rad([0.0, 15.0, 180.0, -130.0, 0.0, 55.0, 90.0])
+
+# Published limits (kortex_description). Joints 1, 3, 5, 7 are continuous.
+POSITION_LOWER_LIMITS = np.array([-np.inf, -2.24, -np.inf, -2.57, -np.inf, -2.09, -np.inf])
+POSITION_UPPER_LIMITS = -POSITION_LOWER_LIMITS
+VELOCITY_LIMITS = np.array([1.3963] * 4 + [1.2218] * 3)  # [rad/s]
+EFFORT_LIMITS = np.array([39.0] * 4 + [9.0] * 3)  # [N m]
+CARTESIAN_LINEAR_SPEED_LIMIT = 0.5  # [m/s]
+CARTESIAN_ANGULAR_SPEED_LIMIT = 1.74  # [rad/s]
+# The paper caps every joint speed at pi/3 rad/s, below the hardware limits.
+PAPER_JOINT_SPEED_LIMIT = np.pi / 3  # [rad/s]
+
+
+def _is_models_dir(path: Path) -> bool:
+    return (path / "package.xml").is_file() and (
+        path / "kinova_gen3" / "gen3_7dof.urdf"
+    ).is_file()
+
+
+def models_dir() -> Path:
+    """Returns the folder holding ``package.xml`` of ``dct_drake_models``.
+
+    A source (or editable) checkout uses the repository's top-level ``models/``; a regular
+    install uses the package data ``dct_drake/_data/models``.
+    """
+    checkout = Path(__file__).resolve().parent.parent / "models"
+    if _is_models_dir(checkout):
+        return checkout
+    try:
+        package_xml = importlib.resources.files("dct_drake._data.models").joinpath(
+            "package.xml"
+        )
+    except ModuleNotFoundError:
+        package_xml = None
+    if package_xml is not None and isinstance(package_xml, os.PathLike):
+        installed = Path(os.fspath(package_xml)).parent
+        if _is_models_dir(installed):
+            return installed
+    raise FileNotFoundError(
+        f"The dct_drake models were not found: neither {checkout}/package.xml (source "
+        "checkout) nor the installed package data dct_drake._data.models/package.xml "
+        "exists as a file on disk."
+    )
+
+
+def scenarios_dir() -> Path:
+    """Returns the folder of the shipped scenarios (and their ``demos/``).
+
+    Like ``models_dir``: the repository's top-level ``scenarios/`` in a checkout, else the
+    installed package data ``dct_drake/_data/scenarios``.
+    """
+    checkout = Path(__file__).resolve().parent.parent / "scenarios"
+    if (checkout / "demos").is_dir():
+        return checkout
+    try:
+        installed = importlib.resources.files("dct_drake._data.scenarios")
+    except ModuleNotFoundError:
+        installed = None
+    if installed is not None and isinstance(installed, os.PathLike):
+        installed = Path(os.fspath(installed))
+        if (installed / "demos").is_dir():
+            return installed
+    raise FileNotFoundError(
+        f"The dct_drake scenarios were not found: neither {checkout} (source checkout) nor "
+        "the installed package data dct_drake._data.scenarios exists on disk."
+    )
+
+
+def configure_parser(parser: Parser) -> Parser:
+    """Adds ``dct_drake_models`` to ``parser``'s package map (idempotent); returns parser."""
+    package_map = parser.package_map()
+    path = models_dir()
+    if package_map.Contains(PACKAGE_NAME):
+        if Path(package_map.GetPath(PACKAGE_NAME)).resolve() == path.resolve():
+            return parser
+        raise ValueError(
+            f"The parser's package map already maps {PACKAGE_NAME!r} to "
+            f"{package_map.GetPath(PACKAGE_NAME)}, not to {path}."
+        )
+    package_map.AddPackageXml(str(path / "package.xml"))
+    return parser
+
+
+def _set_default_home(plant, model_instance: ModelInstanceIndex) -> None:
+    for name, angle in zip(JOINT_NAMES, HOME_Q):
+        plant.GetJointByName(name, model_instance).set_default_angle(angle)
+
+
+def add_gen3(plant, *, parser: Parser | None = None, weld: bool = True) -> ModelInstanceIndex:
+    """Adds the Gen3 arm with gripper to ``plant`` (before Finalize) as model "gen3".
+
+    With ``weld``, base_link is welded to the world at the origin. The joints' default
+    positions are set to ``HOME_Q``.
+    """
+    if parser is None:
+        parser = Parser(plant)
+    configure_parser(parser)
+    (gen3,) = parser.AddModels(url=GEN3_URDF)
+    if weld:
+        plant.WeldFrames(
+            plant.world_frame(),
+            plant.GetFrameByName(BASE_FRAME, gen3),
+            RigidTransform(),
+        )
+    _set_default_home(plant, gen3)
+    return gen3
+
+
+def load_workcell(
+    plant,
+    *,
+    parser: Parser | None = None,
+    directives: str | os.PathLike | ModelDirectives = WORKCELL_DIRECTIVES,
+):
+    """Adds the work cell (table + "gen3" at Home) to ``plant`` from model directives.
+
+    ``directives`` is a ``package://`` URL, a file path, or loaded ``ModelDirectives``.
+    Returns the list of ``ModelInstanceInfo`` from ``ProcessModelDirectives``.
+    """
+    if parser is None:
+        parser = Parser(plant)
+    configure_parser(parser)
+    if not isinstance(directives, ModelDirectives):
+        directives = str(directives)
+        if "://" in directives:
+            filename = parser.package_map().ResolveUrl(directives)
+        else:
+            filename = directives
+        if not Path(filename).is_file():
+            raise FileNotFoundError(f"Model directives file not found: {directives}")
+        directives = LoadModelDirectives(filename)
+    return ProcessModelDirectives(directives, plant, parser)
