@@ -1,0 +1,28 @@
+# Translation and rotation disturbances superposed in the first 5 s, then a static target.
+# Frames (see dct_drake/scenario.py): world = robot base, +z up, table top at z = 0; the
+# target origin is the centre of the 6 cm box, so it rests on the table at z = 0.03.
+name: mixed_disturbance
+description: >-
+  Sideways drift, a 36 deg yaw, a 2 cm sine in x and a -3 cm step in y, all within 5 s.
+duration_s: 15.0
+control_rate_hz: 100.0
+seed: 0
+robot:
+  # Near Kinova "Home": the gripper starts about 0.14 m back from and 0.40 m above the target.
+  initial_q: [0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57]  # rad
+  max_joint_speed: 1.0472  # rad/s, every joint (pi/3, as in the paper)
+target:
+  initial_pose: {translation: [0.60, 0.05, 0.03], rotation: !Rpy {deg: [0, 0, 0]}}
+  size: [0.06, 0.06, 0.06]  # m
+  motion:  # superposed; times in s, world axes
+    - !Translate {t_start: 0.0, t_end: 2.5, velocity: [0.0, 0.04, 0.0]}  # m/s
+    - !Rotate {t_start: 1.0, t_end: 4.0, angular_velocity_deg: [0.0, 0.0, 12.0]}  # deg/s
+    - !Sine {t_start: 0.0, t_end: 5.0, amplitude: [0.02, 0.0, 0.0], frequency_hz: 0.5}  # m
+    - !Step {t: 3.0, translation: [0.0, -0.03, 0.0]}  # m
+# Grasp frame in the target frame: 10 cm above the box centre, gripper z pointing down.
+grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
+demonstration: demos/approach.csv  # relative to this file
+obstacles: []
+success:
+  position_tolerance_m: 0.010  # the paper's +-10 mm grasp tolerance
+  orientation_tolerance: 0.05  # APE

@@ -1,0 +1,26 @@
+# Rotation-only disturbances about the world z axis through the target origin, in the first
+# 5 s: 40 deg of yaw, 15 deg back, then a 10 deg step (peak 40 deg, final 35 deg).
+# Frames (see dct_drake/scenario.py): world = robot base, +z up, table top at z = 0; the
+# target origin is the centre of the 6 cm box, so it rests on the table at z = 0.03.
+name: rotation
+description: >-
+  Yaw at 20 deg/s for 2 s, -10 deg/s for 1.5 s, then a +10 deg step at 4.5 s.
+duration_s: 15.0
+control_rate_hz: 100.0
+seed: 0
+robot:
+  initial_q: [0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57]  # rad
+  max_joint_speed: 1.0472  # rad/s
+target:
+  initial_pose: {translation: [0.60, 0.0, 0.03], rotation: !Rpy {deg: [0, 0, 0]}}
+  size: [0.06, 0.06, 0.06]  # m
+  motion:
+    - !Rotate {t_start: 0.0, t_end: 2.0, angular_velocity_deg: [0.0, 0.0, 20.0]}   # deg/s
+    - !Rotate {t_start: 2.5, t_end: 4.0, angular_velocity_deg: [0.0, 0.0, -10.0]}
+    - !Step {t: 4.5, rotation_deg: [0.0, 0.0, 10.0]}  # deg, rotation vector
+grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
+demonstration: demos/approach.csv
+obstacles: []
+success:
+  position_tolerance_m: 0.010
+  orientation_tolerance: 0.05

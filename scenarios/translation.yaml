@@ -1,0 +1,28 @@
+# Translation-only disturbances within the first 5 s: a sideways push that reverses
+# (a velocity jump at 1.5 s), an instantaneous step back in x, and a slow forward drift.
+# Frames (see dct_drake/scenario.py): world = robot base, +z up, table top at z = 0; the
+# target origin is the centre of the 6 cm box, so it rests on the table at z = 0.03.
+name: translation
+description: >-
+  +y at 5 cm/s for 1.5 s, reversed for 1.5 s, a -4 cm step in x at 3.5 s, then +x at 3 cm/s
+  for 1 s; the target ends 1 cm short of its start in x.
+duration_s: 15.0
+control_rate_hz: 100.0
+seed: 0
+robot:
+  initial_q: [0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57]  # rad
+  max_joint_speed: 1.0472  # rad/s
+target:
+  initial_pose: {translation: [0.60, 0.0, 0.03], rotation: !Rpy {deg: [0, 0, 0]}}
+  size: [0.06, 0.06, 0.06]  # m
+  motion:
+    - !Translate {t_start: 0.0, t_end: 1.5, velocity: [0.0, 0.05, 0.0]}   # m/s
+    - !Translate {t_start: 1.5, t_end: 3.0, velocity: [0.0, -0.05, 0.0]}  # reversal
+    - !Step {t: 3.5, translation: [-0.04, 0.0, 0.0]}                     # m
+    - !Translate {t_start: 4.0, t_end: 5.0, velocity: [0.03, 0.0, 0.0]}
+grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
+demonstration: demos/approach.csv
+obstacles: []
+success:
+  position_tolerance_m: 0.010
+  orientation_tolerance: 0.05

@@ -1,0 +1,283 @@
+"""Scenario schema, loader and validation."""
+
+import dataclasses as dc
+from pathlib import Path
+import shutil
+
+import numpy as np
+import pytest
+
+from pydrake.common.schema import Transform
+
+from dct_drake.primitive import DctParams
+from dct_drake.scenario import (
+    DctConfig,
+    Rotate,
+    Scenario,
+    ScenarioError,
+    Sine,
+    Step,
+    Translate,
+    disturbance_end_s,
+    load_scenario,
+    scenario_to_yaml,
+)
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SHIPPED = {
+    "translation": "demos/approach.csv",
+    "rotation": "demos/approach.csv",
+    "mixed_disturbance": "demos/approach.csv",
+    "obstacle_arc": "demos/arc_over.csv",
+}
+
+
+def _copy_scenarios(tmp_path):
+    """The shipped scenarios in tmp_path, with the real demos or, until they exist, empty
+    placeholders (the loader only checks that the file exists)."""
+    (tmp_path / "demos").mkdir()
+    for name, demo in SHIPPED.items():
+        shutil.copy(SCENARIOS / f"{name}.yaml", tmp_path)
+        if not (tmp_path / demo).exists():
+            if (SCENARIOS / demo).exists():
+                shutil.copy(SCENARIOS / demo, tmp_path / demo)
+            else:
+                (tmp_path / demo).touch()
+    return tmp_path
+
+
+def _assert_same(a, b, path="scenario"):
+    """Field-by-field equality of two schema objects (dataclass == fails on numpy arrays)."""
+    if dc.is_dataclass(a):
+        assert type(a) is type(b), path
+        for f in dc.fields(a):
+            _assert_same(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same(x, y, f"{path}[{i}]")
+    elif isinstance(a, Transform):
+        assert a.base_frame == b.base_frame, path
+        np.testing.assert_array_equal(
+            a.GetDeterministicValue().GetAsMatrix4(),
+            b.GetDeterministicValue().GetAsMatrix4(),
+            err_msg=path,
+        )
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b, err_msg=path)
+    else:
+        assert a == b, path
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_shipped_scenarios_load_and_are_consistent(tmp_path, name):
+    s = load_scenario(_copy_scenarios(tmp_path) / f"{name}.yaml")
+    assert s.name == name
+    assert s.duration_s == 15.0
+    assert s.control_rate_hz == 100.0
+    np.testing.assert_array_equal(s.robot.initial_q, [0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57])
+    assert s.robot.max_joint_speed == pytest.approx(np.pi / 3, abs=1e-4)
+    p_WT0 = s.target.initial_pose.GetDeterministicValue().translation()
+    # On the table (box centre at half its height) and within reach.
+    assert p_WT0[2] == pytest.approx(s.target.size[2] / 2)
+    assert 0.5 <= p_WT0[0] <= 0.65
+    assert 0.0 < disturbance_end_s(s) <= 5.0
+    assert s.demonstration_path.is_absolute()
+    assert s.demonstration_path == (tmp_path / SHIPPED[name]).resolve()
+    assert s.success.position_tolerance_m == 0.010
+
+
+def test_shipped_scenario_contents(tmp_path):
+    d = _copy_scenarios(tmp_path)
+    translation = load_scenario(d / "translation.yaml").target.motion
+    assert all(isinstance(m, (Translate, Step)) for m in translation)
+    # The reversal: consecutive Translates with opposite velocities.
+    reversals = [
+        (a, b) for a, b in zip(translation, translation[1:])
+        if isinstance(a, Translate) and isinstance(b, Translate) and a.t_end == b.t_start
+        and np.dot(a.velocity, b.velocity) < 0
+    ]
+    assert len(reversals) == 1
+    rotation = load_scenario(d / "rotation.yaml").target.motion
+    assert all(isinstance(m, (Rotate, Step)) for m in rotation)
+    assert all(not np.any(m.translation) for m in rotation if isinstance(m, Step))
+    mixed = load_scenario(d / "mixed_disturbance.yaml").target.motion
+    assert [type(m) for m in mixed] == [Translate, Rotate, Sine, Step]
+    arc = load_scenario(d / "obstacle_arc.yaml")
+    assert [o.name for o in arc.obstacles] == ["wall"]
+    p_WO = arc.obstacles[0].pose.GetDeterministicValue().translation()
+    p_WT = arc.target.initial_pose.GetDeterministicValue().translation()
+    # The wall stands on the table between the gripper start (x ~ 0.456) and the target.
+    assert p_WO[2] == pytest.approx(arc.obstacles[0].size[2] / 2)
+    assert 0.46 < p_WO[0] - arc.obstacles[0].size[0] / 2
+    assert p_WO[0] + arc.obstacles[0].size[0] / 2 < p_WT[0] - arc.target.size[0] / 2
+
+
+def test_shipped_scenarios_with_real_demos():
+    missing = [d for d in set(SHIPPED.values()) if not (SCENARIOS / d).exists()]
+    if missing:
+        pytest.skip(f"demonstrations not generated yet: {missing}")
+    for name in SHIPPED:
+        assert load_scenario(SCENARIOS / f"{name}.yaml").name == name
+
+
+def test_round_trip(tmp_path):
+    s1 = load_scenario(_copy_scenarios(tmp_path) / "mixed_disturbance.yaml")
+    text = scenario_to_yaml(s1)
+    (tmp_path / "elsewhere").mkdir()
+    dumped = tmp_path / "elsewhere" / "dumped.yaml"
+    dumped.write_text(text)
+    # The dumped demonstration path is absolute, so the copy loads from anywhere.
+    s2 = load_scenario(dumped)
+    _assert_same(s1, s2)
+    assert scenario_to_yaml(s2) == text
+    assert "!Rotate" in text and "!Sine" in text and "!Step" in text
+    # Sanity of the helper itself: a changed value is caught.
+    s2.target.motion[1].t_end = 4.5
+    with pytest.raises(AssertionError, match="motion\\[1\\].t_end"):
+        _assert_same(s1, s2)
+
+
+def test_overrides(tmp_path):
+    path = _copy_scenarios(tmp_path) / "mixed_disturbance.yaml"
+    # A smoke-test overlay may cut the run short of the disturbances.
+    s = load_scenario(
+        path, overrides="{duration_s: 2.0, target: {size: [0.05, 0.05, 0.05]}, dct: {k: 50}}"
+    )
+    assert s.duration_s == 2.0
+    np.testing.assert_array_equal(s.target.size, [0.05] * 3)
+    # Unnamed fields keep the file's values.
+    np.testing.assert_array_equal(
+        s.target.initial_pose.GetDeterministicValue().translation(), [0.60, 0.05, 0.03]
+    )
+    assert len(s.target.motion) == 4
+    assert (s.dct.k, s.dct.c) == (50.0, 20.0)
+    # A list in the overlay replaces the file's list.
+    s = load_scenario(path, overrides="target: {motion: [!Step {t: 1.0}]}")
+    assert [type(m) for m in s.target.motion] == [Step]
+    assert disturbance_end_s(s) == 1.0
+    with pytest.raises(ScenarioError, match=r"mixed_disturbance.yaml \(overrides\): durationn_s"):
+        load_scenario(path, overrides="durationn_s: 2.0")
+
+
+def test_defaults():
+    s = Scenario()
+    assert s.seed == 0
+    assert (s.dct.k, s.dct.c, s.dct.m, s.dct.eta, s.dct.gamma) == (100.0, 20.0, 1.0, 1.0, None)
+    assert s.dct.forcing == "decoupled"
+    assert disturbance_end_s(s) == 0.0
+    X_TG = s.grasp_offset.GetDeterministicValue()
+    np.testing.assert_allclose(X_TG.translation(), [0.0, 0.0, 0.10])
+    np.testing.assert_allclose(X_TG.rotation().col(2), [0.0, 0.0, -1.0], atol=1e-15)
+
+
+def test_dct_section_maps_onto_primitive_params(tmp_path):
+    assert [f.name for f in dc.fields(DctConfig)] == [f.name for f in dc.fields(DctParams)]
+    assert dc.asdict(DctConfig()) == dc.asdict(DctParams())
+    s = load_scenario(_write(tmp_path, dct="{k: 64.0, c: 16.0, gamma: 2.0, num_basis: 30}"))
+    params = DctParams(**dc.asdict(s.dct))
+    assert (params.k, params.c, params.gamma, params.num_basis) == (64.0, 16.0, 2.0, 30)
+
+
+_BASE = {
+    "name": "x",
+    "duration_s": "15.0",
+    "control_rate_hz": "100.0",
+    "robot": "{initial_q: [0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57], max_joint_speed: 1.0}",
+    "target": (
+        "{initial_pose: {translation: [0.6, 0.0, 0.03]}, size: [0.06, 0.06, 0.06], motion: ["
+        "!Translate {t_start: 0.0, t_end: 1.0, velocity: [0.0, 0.01, 0.0]}, "
+        "!Rotate {t_start: 1.0, t_end: 2.0, angular_velocity_deg: [0.0, 0.0, 5.0]}, "
+        "!Sine {t_start: 0.0, t_end: 2.0, amplitude: [0.01, 0.0, 0.0], frequency_hz: 1.0}, "
+        "!Step {t: 3.0, translation: [0.0, -0.01, 0.0]}]}"
+    ),
+    "grasp_offset": "{translation: [0.0, 0.0, 0.1], rotation: !Rpy {deg: [180, 0, 0]}}",
+    "demonstration": "demos/approach.csv",
+    "obstacles": "[{name: wall, size: [0.04, 0.3, 0.2], pose: {translation: [0.45, 0.0, 0.1]}}]",
+    "success": "{position_tolerance_m: 0.01, orientation_tolerance: 0.05}",
+}
+
+
+def _write(tmp_path, **changes):
+    """A scenario file x.yaml from _BASE with some top-level entries replaced (None drops)."""
+    entries = {**_BASE, **changes}
+    (tmp_path / "demos").mkdir(exist_ok=True)
+    (tmp_path / "demos" / "approach.csv").touch()
+    path = tmp_path / "x.yaml"
+    path.write_text("".join(f"{k}: {v}\n" for k, v in entries.items() if v is not None))
+    return path
+
+
+def test_base_file_is_valid(tmp_path):
+    s = load_scenario(_write(tmp_path))
+    assert disturbance_end_s(s) == 3.0
+
+
+def _target(motion="[]", size="[0.06, 0.06, 0.06]", pose="{translation: [0.6, 0.0, 0.03]}"):
+    return f"{{initial_pose: {pose}, size: {size}, motion: {motion}}}"
+
+
+_BAD = [
+    # (replaced entries, field named in the message, problem in the message)
+    (dict(durration_s="3.0"), "durration_s", "unknown"),
+    (dict(robot="{initial_q: [0, 0, 0, 0, 0, 0, 0], speed: 1.0}"), "robot.speed", "unknown"),
+    (dict(target=_target(motion="[!Translate {t_start: 0, t_end: 1, vel: [0, 0, 0]}]")),
+     r"target.motion\[0\].vel", "unknown"),
+    (dict(target=_target(motion="[!Spin {t_start: 0}]")), r"target.motion\[0\]", "Spin"),
+    (dict(duration_s="fifteen"), "duration_s", "fifteen"),
+    (dict(control_rate_hz="[100]"), "control_rate_hz", "float"),
+    (dict(seed="0.5"), "seed", "int"),
+    (dict(target=_target(pose="{translation: [0.6, 0.0]}")), "target.initial_pose", "3 numbers"),
+    (dict(name='""'), "name", "empty"),
+    (dict(duration_s="0.0"), "duration_s", "positive"),
+    (dict(duration_s="-1.0"), "duration_s", "positive"),
+    (dict(duration_s=".nan"), "duration_s", "not finite"),
+    (dict(control_rate_hz="0"), "control_rate_hz", "positive"),
+    (dict(control_rate_hz="-100"), "control_rate_hz", "positive"),
+    (dict(robot="{initial_q: [0, 0, 0, 0, 0, 0]}"), "robot.initial_q", "7 entries"),
+    (dict(robot="{max_joint_speed: 0.0}"), "robot.max_joint_speed", "positive"),
+    (dict(robot="{max_joint_speed: -1.0}"), "robot.max_joint_speed", "positive"),
+    (dict(target=_target(size="[0.06, 0.0, 0.06]")), "target.size", "positive"),
+    (dict(target=_target(size="[0.06, -0.06, 0.06]")), "target.size", "positive"),
+    (dict(target=_target(size="[0.06, 0.06]")), "target.size", "3 entries"),
+    (dict(target=_target(motion="[!Translate {t_start: 1.0, t_end: 0.5}]")),
+     r"target.motion\[0\].t_end", r"\(0.5\) is before t_start \(1.0\)"),
+    (dict(target=_target(motion="[!Step {t: 1}, !Rotate {t_start: 1.0, t_end: 0.5}]")),
+     r"target.motion\[1\].t_end", r"\(0.5\) is before t_start \(1.0\)"),
+    (dict(target=_target(motion="[!Sine {t_start: 0, t_end: 1, frequency_hz: 0}]")),
+     r"target.motion\[0\].frequency_hz", "positive"),
+    (dict(target=_target(motion="[!Translate {t_start: 0, t_end: 1, velocity: [1, 2]}]")),
+     r"target.motion\[0\].velocity", "3 entries"),
+    (dict(target=_target(motion="[!Step {t: -1.0}]")), r"target.motion\[0\].t", "negative"),
+    (dict(demonstration="demos/missing.csv"), "demonstration", "not found"),
+    (dict(demonstration=None), "demonstration", "must name"),
+    (dict(obstacles="[{name: wall, size: [0.04, 0.0, 0.2]}]"), r"obstacles\[0\].size", "positive"),
+    (dict(obstacles="[{size: [0.04, 0.3, 0.2]}]"), r"obstacles\[0\].name", "empty"),
+    (dict(obstacles="[{name: a}, {name: a}]"), r"obstacles\[1\].name", "twice"),
+    (dict(success="{position_tolerance_m: 0.0}"), "success.position_tolerance_m", "positive"),
+    (dict(success="{orientation_tolerance: -0.1}"), "success.orientation_tolerance", "positive"),
+    (dict(dct="{k: 0.0}"), "dct.k", "positive"),
+    (dict(dct="{eta: -1.0}"), "dct.eta", "positive"),
+    (dict(dct="{num_basis: 1}"), "dct.num_basis", "at least 2"),
+    (dict(dct="{gamma: 0.0}"), "dct.gamma", "positive"),
+    (dict(dct="{width_scale: -0.5}"), "dct.width_scale", "positive"),
+    (dict(dct="{forcing: magic}"), "dct.forcing", "must be one of"),
+]
+
+
+@pytest.mark.parametrize("changes, field, problem", _BAD)
+def test_bad_input_names_file_and_field(tmp_path, changes, field, problem):
+    path = _write(tmp_path, **changes)
+    with pytest.raises(ScenarioError, match=rf"x\.yaml: {field}(?!\w).*{problem}") as info:
+        load_scenario(path)
+    assert isinstance(info.value, ValueError)
+    assert str(info.value).startswith(str(path))
+
+
+def test_bad_yaml_syntax_and_missing_file(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: [unclosed\n")
+    with pytest.raises(ScenarioError, match="broken.yaml"):
+        load_scenario(path)
+    with pytest.raises(ScenarioError, match="nowhere.yaml: scenario file not found"):
+        load_scenario(tmp_path / "nowhere.yaml")
