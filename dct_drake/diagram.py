@@ -6,6 +6,8 @@ import numpy as np
 
 from pydrake.geometry import (
     Box,
+    CollisionFilterDeclaration,
+    GeometrySet,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
     ProximityProperties,
@@ -132,9 +134,27 @@ def build_tracking_diagram(scenario, method="dct", *, meshcat=None):
     )
 
     robot_ids, environment_ids = _collision_ids(plant, scene_graph, gen3)
+    # The plant only accepts contacts between its own geometries: the target (another
+    # geometry source) is filtered out of every pair, and its clearance to the gripper is
+    # watched with a pair query instead.
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeBetween(
+            GeometrySet(target.geometry_id), GeometrySet(robot_ids + environment_ids)
+        )
+    )
+    gripper_ids = [
+        geometry_id
+        for name in models.GRIPPER_BODIES
+        for geometry_id in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(name, gen3))
+    ]
     collisions = builder.AddNamedSystem(
         "collision_monitor",
-        CollisionMonitor(robot_ids=robot_ids, environment_ids=environment_ids),
+        CollisionMonitor(
+            robot_ids=robot_ids,
+            environment_ids=environment_ids,
+            target_id=target.geometry_id,
+            target_watch_ids=gripper_ids,
+        ),
     )
     builder.Connect(scene_graph.get_query_output_port(), collisions.get_input_port())
 

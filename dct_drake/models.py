@@ -37,6 +37,7 @@ END_EFFECTOR_FRAME = "end_effector_link"
 GRASP_FRAME = "grasp_frame"
 CAMERA_COLOR_FRAME = "camera_color_frame"
 CAMERA_DEPTH_FRAME = "camera_depth_frame"
+GRIPPER_BODIES = ("gripper_palm", "gripper_left_finger", "gripper_right_finger")
 
 # grasp_frame is end_effector_link translated this far along its +z (out of the flange) [m].
 GRASP_OFFSET = 0.13

@@ -65,6 +65,8 @@ class TargetMotion:
             self._p_TK = box_corners(self._size)
         else:
             self._p_TK = np.asarray(p_TK, dtype=float).reshape(-1, 3)
+        self._settle_time = self.last_disturbance_time
+        self._settled_pose = None
 
     @classmethod
     def from_config(cls, target: TargetConfig, **kwargs) -> "TargetMotion":
@@ -137,7 +139,15 @@ class TargetMotion:
         return R_WT
 
     def pose(self, t: float) -> RigidTransform:
-        """X_WT at time t."""
+        """X_WT at time t.
+
+        SceneGraph asks for the target pose at every plant step, so the pose after the last
+        disturbance (constant) is computed once and reused.
+        """
+        if t >= self._settle_time:
+            if self._settled_pose is None:
+                self._settled_pose = RigidTransform(self.rotation(t), self.position(t))
+            return self._settled_pose
         return RigidTransform(self.rotation(t), self.position(t))
 
     def velocity(self, t: float) -> np.ndarray:

@@ -40,8 +40,17 @@ class DctGenerator(LeafSystem):
         model = roll_generalized_trajectory(
             primitive, RigidTransform(), RigidTransform(), eta=eta, kind=kind
         )
+        primitive.prepare(eta)
+        # The trajectory depends on the goal and the latched start only; the measured pose
+        # input changes at every plant step and must not trigger a re-roll.
         self.DeclareAbstractOutputPort(
-            "trajectory", lambda: Value[object](model), self._calc_trajectory
+            "trajectory",
+            lambda: Value[object](model),
+            self._calc_trajectory,
+            prerequisites_of_calc={
+                self.input_port_ticket(self._goal_port.get_index()),
+                self.abstract_state_ticket(self._start_index),
+            },
         )
 
     def _latch_start(self, context, state):
@@ -87,6 +96,7 @@ class ConstraintPointSelectorSystem(LeafSystem):
     def __init__(self, *, period_s, tol=1e-9):
         super().__init__()
         self._tol = tol
+        self._last_selection = (None, None, None)
         self._trajectory_port = self.DeclareAbstractInputPort(
             "trajectory", Value[object]()
         )
@@ -100,11 +110,18 @@ class ConstraintPointSelectorSystem(LeafSystem):
     def _select(self, context):
         trajectory = self._trajectory_port.Eval(context)
         state = context.get_discrete_state(self._state_index).get_value()
+        # The tick's update and both outputs ask for the same pick; compute it once.
+        key = (id(trajectory), state.tobytes())
+        cached_trajectory, cached_key, k = self._last_selection
+        if cached_trajectory is trajectory and cached_key == key:
+            return trajectory, k
         if state[0] < 0:
-            return trajectory, 0
-        k = select_control_point(
-            trajectory.coordinates, trajectory.goal, state[1:], int(state[0]), tol=self._tol
-        )
+            k = 0
+        else:
+            k = select_control_point(
+                trajectory.coordinates, trajectory.goal, state[1:], int(state[0]), tol=self._tol
+            )
+        self._last_selection = (trajectory, key, k)
         return trajectory, k
 
     def _commit(self, context, discrete_state):

@@ -113,11 +113,12 @@ class DifferentialIkCommander(LeafSystem):
         discrete_state.set_value(self._state_index, np.concatenate([q, v, [t]]))
 
     def _calc_desired_state(self, context, output):
+        # Evaluated at every plant step: keep it to a few vector operations.
         state = context.get_discrete_state(self._state_index).get_value()
         nq = self._nq
-        q_k, v_k, t_k = state[:nq], state[nq : 2 * nq], state[-1]
-        q_d = np.clip(q_k + v_k * (context.get_time() - t_k), self._lower, self._upper)
-        output.SetFromVector(np.concatenate([q_d, v_k]))
+        q_d = state[:nq] + state[nq : 2 * nq] * (context.get_time() - state[-1])
+        np.minimum(np.maximum(q_d, self._lower, out=q_d), self._upper, out=q_d)
+        output.SetFromVector(np.concatenate([q_d, state[nq : 2 * nq]]))
 
     def _calc_velocity(self, context, output):
         state = context.get_discrete_state(self._state_index).get_value()

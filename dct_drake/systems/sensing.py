@@ -62,7 +62,7 @@ class FramePoseSensor(LeafSystem):
 
 
 class CollisionMonitor(LeafSystem):
-    """Flags penetration between the robot's geometry and the environment's.
+    """Flags penetration between the robot and the environment, and watches the target.
 
     .. pydrake_system::
 
@@ -72,17 +72,22 @@ class CollisionMonitor(LeafSystem):
         output_ports:
         - penetration
 
-    ``penetration`` is the largest penetration depth (m) over the watched pairs, 0 when
-    nothing touches. Pairs are one geometry of ``robot_ids`` against one of
-    ``environment_ids``; SceneGraph's collision filters still apply.
+    ``penetration`` is ``[depth, target_distance]``: the largest penetration depth (m) of a
+    robot geometry (``robot_ids``) into an environment geometry (``environment_ids``), 0 when
+    nothing touches, SceneGraph's collision filters applying; and the smallest signed distance
+    (m) from any of ``target_watch_ids`` (e.g. the gripper's) to ``target_id``, a pair query
+    that ignores filters, so the target can be filtered out of the plant's contact while its
+    clearance stays measured. ``target_distance`` is +inf without a target.
     """
 
-    def __init__(self, *, robot_ids, environment_ids):
+    def __init__(self, *, robot_ids, environment_ids, target_id=None, target_watch_ids=()):
         super().__init__()
         self._robot = frozenset(robot_ids)
         self._environment = frozenset(environment_ids)
+        self._target = target_id
+        self._watch = tuple(target_watch_ids) if target_id is not None else ()
         self.DeclareAbstractInputPort("query_object", Value(QueryObject()))
-        self.DeclareVectorOutputPort("penetration", 1, self._calc_penetration)
+        self.DeclareVectorOutputPort("penetration", 2, self._calc_penetration)
 
     def _calc_penetration(self, context, output):
         query = self.get_input_port(0).Eval(context)
@@ -93,7 +98,13 @@ class CollisionMonitor(LeafSystem):
                 b in self._robot and a in self._environment
             ):
                 depth = max(depth, pair.depth)
-        output.SetAtIndex(0, depth)
+        distance = np.inf
+        for watched in self._watch:
+            distance = min(
+                distance,
+                query.ComputeSignedDistancePairClosestPoints(watched, self._target).distance,
+            )
+        output.SetFromVector([depth, distance])
 
 
 class PoseToVector(LeafSystem):

@@ -30,18 +30,24 @@ class TargetMotionSource(LeafSystem):
         - geometry_pose
 
     ``X_WT`` is the target pose (abstract RigidTransform), ``keypoints_W`` its keypoints in
-    world stacked as a 3n vector (m), and ``geometry_pose`` drives the target's own geometry
-    frame, which has illustration, proximity and perception roles so that the target is seen
-    in Meshcat, can be queried for collisions and can be rendered.
+    world stacked as a 3n vector (m), both exact at any time. ``geometry_pose`` drives the
+    target's own geometry frame, which has illustration, proximity and perception roles so
+    that the target is seen in Meshcat, can be queried for collisions and can be rendered.
+    SceneGraph pulls that pose at every plant step, so it is sampled every
+    ``geometry_period_s`` (default 10 ms) and held in between.
     """
 
-    def __init__(self, *, motion, size, scene_graph, rgba=(0.9, 0.35, 0.1, 1.0)):
+    def __init__(
+        self, *, motion, size, scene_graph, geometry_period_s=0.01, rgba=(0.9, 0.35, 0.1, 1.0)
+    ):
         """Registers the target box (``size``: x, y, z extents, m) with ``scene_graph``.
 
         ``motion`` is a ``dct_drake.target_motion.TargetMotion``.
         """
         super().__init__()
         self._motion = motion
+        self._geometry_period = geometry_period_s
+        self._geometry_sample, self._geometry_X_WT = None, None
         self._num_keypoints = len(motion.keypoints_W(0.0))
         self._source_id = scene_graph.RegisterSource("target")
         self._frame_id = scene_graph.RegisterFrame(
@@ -87,6 +93,8 @@ class TargetMotionSource(LeafSystem):
         output.SetFromVector(np.ravel(self._motion.keypoints_W(context.get_time())))
 
     def _calc_geometry_pose(self, context, output):
-        poses = FramePoseVector()
-        poses.set_value(self._frame_id, self._motion.pose(context.get_time()))
-        output.set_value(poses)
+        sample = np.floor(context.get_time() / self._geometry_period + 1e-9)
+        if sample != self._geometry_sample:
+            self._geometry_sample = sample
+            self._geometry_X_WT = self._motion.pose(sample * self._geometry_period)
+        output.get_mutable_value().set_value(self._frame_id, self._geometry_X_WT)
