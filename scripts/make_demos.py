@@ -48,14 +48,15 @@ def approach():
 
 
 def arc_over():
-    """0.40 m approach rising 0.15 m above the chord mid-way, to clear a wall between start
-    and goal; 20 degree rotation about y."""
+    """Approach over a wall: 0.28 m forward and 0.17 m down (the obstacle_arc scenario's
+    start-to-grasp displacement), rising 0.15 m above the chord mid-way; no rotation (the
+    gripper points down throughout)."""
     t, tau = _time(5.0)
     s = _minimum_jerk(tau)[:, None]
     bump = 64.0 * tau**3 * (1.0 - tau) ** 3  # 1 at tau = 0.5, flat at both ends.
-    p = s * np.array([0.40, 0.05, 0.0])
+    p = s * np.array([0.28, 0.0, -0.17])
     p[:, 2] += 0.15 * bump
-    r = s * np.deg2rad(20.0) * np.array([0.0, 1.0, 0.0])
+    r = np.zeros_like(p)
     return t, p, r
 
 
