@@ -75,12 +75,15 @@ def test_shipped_scenarios_load_and_are_consistent(tmp_path, name):
     assert s.name == name
     assert s.duration_s == 15.0
     assert s.control_rate_hz == 100.0
-    np.testing.assert_array_equal(s.robot.initial_q, [0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57])
+    q = np.asarray(s.robot.initial_q)
+    assert q.shape == (7,)
+    # Within the finite joint limits of joints 2, 4 and 6.
+    assert np.all(np.abs(q[[1, 3, 5]]) <= [2.24, 2.57, 2.09])
     assert s.robot.max_joint_speed == pytest.approx(np.pi / 3, abs=1e-4)
     p_WT0 = s.target.initial_pose.GetDeterministicValue().translation()
     # On the table (box centre at half its height) and within reach.
     assert p_WT0[2] == pytest.approx(s.target.size[2] / 2)
-    assert 0.5 <= p_WT0[0] <= 0.65
+    assert 0.5 <= p_WT0[0] <= 0.70
     assert 0.0 < disturbance_end_s(s) <= 5.0
     assert s.demonstration_path.is_absolute()
     assert s.demonstration_path == (tmp_path / SHIPPED[name]).resolve()

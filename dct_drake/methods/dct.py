@@ -11,6 +11,11 @@ from dct_drake.systems.dct import ConstraintPointSelectorSystem, DctGenerator
 from dct_drake.systems.diff_ik import DifferentialIkCommander
 
 
+MAX_JOINT_ACCELERATION = 8.0
+"""Joint acceleration bound of the differential IK (rad/s^2): the cap is reached in 0.13 s,
+which keeps the PD-tracked arm's speed within a few percent of the commanded one."""
+
+
 def dct_params(config, **overrides):
     """The primitive's parameters from a scenario's ``dct:`` section."""
     values = {
@@ -40,6 +45,7 @@ def add_diff_ik(builder, inputs):
             period_s=1.0 / scenario.control_rate_hz,
             max_joint_speed=scenario.robot.max_joint_speed,
             nominal_q=scenario.robot.initial_q,
+            max_joint_acceleration=MAX_JOINT_ACCELERATION,
         ),
     )
 

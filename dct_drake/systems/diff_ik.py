@@ -43,6 +43,7 @@ class DifferentialIkCommander(LeafSystem):
         max_joint_speed,
         nominal_q=None,
         centering_gain=0.1,
+        max_joint_acceleration=None,
     ):
         super().__init__()
         self._plant = plant
@@ -64,6 +65,9 @@ class DifferentialIkCommander(LeafSystem):
         if nominal_q is not None:
             params.set_nominal_joint_position(np.asarray(nominal_q, dtype=float))
         params.set_joint_centering_gain(centering_gain * np.eye(nq))
+        if max_joint_acceleration is not None:
+            a = float(max_joint_acceleration)
+            params.set_joint_acceleration_limits((np.full(nq, -a), np.full(nq, a)))
         self._params = params
         self._V_port = self.DeclareVectorInputPort("V_WE_desired", 6)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
