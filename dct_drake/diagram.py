@@ -23,6 +23,13 @@ from pydrake.systems.primitives import LogVectorOutput
 from dct_drake import models
 from dct_drake.methods import MethodInputs, make_controller
 from dct_drake.systems.goal import GraspGoal
+from dct_drake.systems.perception import (
+    CameraPerception,
+    FrameFaultInjector,
+    TargetEstimator,
+    make_camera,
+    make_gate_params,
+)
 from dct_drake.systems.sensing import CollisionMonitor, FramePoseSensor, PoseToVector
 from dct_drake.systems.target import TargetMotionSource
 from dct_drake.target_motion import TargetMotion
@@ -78,12 +85,76 @@ def _collision_ids(plant, scene_graph, model_instance):
     return robot, environment
 
 
-def build_tracking_diagram(scenario, method="dct", *, meshcat=None):
-    """Builds plant, target, controller ``method`` and loggers for one ``scenario``.
+@dataclass
+class _PerceptionPorts:
+    X_WGoal: object
+    keypoints_W: object
+    velocity_scale: object = None
+    status: object = None
+
+
+def _add_perception(builder, scenario, plant, gen3, target, *, seed):
+    """What the controller sees of the target: the grasp goal, the keypoints, the gate.
+
+    With the camera the goal is built from the measured target pose (the camera pose at
+    capture composed with PnP); ground truth is then used only by the metrics.
+    """
+    X_TG = scenario.grasp_offset.GetDeterministicValue()
+    config = scenario.perception
+    if config.mode == "ground_truth":
+        goal = builder.AddNamedSystem("perceived_goal", GraspGoal(X_TG=X_TG))
+        builder.Connect(target.GetOutputPort("X_WT"), goal.get_input_port())
+        return _PerceptionPorts(
+            X_WGoal=goal.get_output_port(), keypoints_W=target.GetOutputPort("keypoints_W")
+        )
+    p_TK = target.motion.p_TK
+    camera = builder.AddNamedSystem(
+        "camera",
+        CameraPerception(
+            plant=plant,
+            camera_frame=plant.GetFrameByName(models.CAMERA_COLOR_FRAME, gen3),
+            model_instance=gen3,
+            camera=make_camera(config, seed=seed),
+            p_TK=p_TK,
+        ),
+    )
+    builder.Connect(plant.get_state_output_port(gen3), camera.GetInputPort("robot_state"))
+    builder.Connect(target.GetOutputPort("keypoints_W"), camera.GetInputPort("keypoints_W"))
+    estimator = builder.AddNamedSystem(
+        "target_estimator",
+        TargetEstimator(
+            gate_params=make_gate_params(config),
+            X_WT_prior=scenario.target.initial_pose.GetDeterministicValue(),
+            num_keypoints=len(p_TK),
+            period_s=1.0 / scenario.control_rate_hz,
+        ),
+    )
+    frames = camera.get_output_port()
+    if config.faults:
+        injector = builder.AddNamedSystem(
+            "fault_injector", FrameFaultInjector(faults=config.faults)
+        )
+        builder.Connect(frames, injector.get_input_port())
+        frames = injector.get_output_port()
+    builder.Connect(frames, estimator.get_input_port())
+    goal = builder.AddNamedSystem("perceived_goal", GraspGoal(X_TG=X_TG))
+    builder.Connect(estimator.GetOutputPort("X_WT"), goal.get_input_port())
+    return _PerceptionPorts(
+        X_WGoal=goal.get_output_port(),
+        keypoints_W=estimator.GetOutputPort("keypoints_W"),
+        velocity_scale=estimator.GetOutputPort("velocity_scale"),
+        status=estimator.GetOutputPort("status"),
+    )
+
+
+def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
+    """Builds plant, target, perception, controller ``method`` and loggers for ``scenario``.
 
     The arm is a discrete MultibodyPlant with PD-controlled actuators and ideal gravity
-    compensation; the controller commands ``[q_d, v_d]``. Loggers sample at the control rate.
+    compensation; the controller commands ``[q_d, v_d]``. ``seed`` (default: the scenario's)
+    drives every random stream of the trial. Loggers sample at the control rate.
     """
+    seed = scenario.seed if seed is None else int(seed)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=PLANT_TIME_STEP_S)
     parser = Parser(plant)
@@ -126,7 +197,12 @@ def build_tracking_diagram(scenario, method="dct", *, meshcat=None):
             MethodInputs(scenario=scenario, plant=plant, model_instance=gen3, frame_E=frame_E),
         ),
     )
-    builder.Connect(goal.get_output_port(), controller.GetInputPort("X_WGoal"))
+    perception = _add_perception(builder, scenario, plant, gen3, target, seed=seed)
+    builder.Connect(perception.X_WGoal, controller.GetInputPort("X_WGoal"))
+    if controller.HasInputPort("keypoints_W"):
+        builder.Connect(perception.keypoints_W, controller.GetInputPort("keypoints_W"))
+    if perception.velocity_scale is not None and controller.HasInputPort("velocity_scale"):
+        builder.Connect(perception.velocity_scale, controller.GetInputPort("velocity_scale"))
     builder.Connect(gripper.GetOutputPort("X_WF"), controller.GetInputPort("X_WE"))
     builder.Connect(robot_state, controller.GetInputPort("robot_state"))
     builder.Connect(
@@ -168,6 +244,11 @@ def build_tracking_diagram(scenario, method="dct", *, meshcat=None):
         "commanded_velocity": controller.GetOutputPort("commanded_velocity"),
         "penetration": collisions.get_output_port(),
     }
+    if perception.status is not None:
+        log_ports["perception_status"] = perception.status
+        perceived_vector = builder.AddNamedSystem("perceived_goal_vector", PoseToVector())
+        builder.Connect(perception.X_WGoal, perceived_vector.get_input_port())
+        log_ports["X_WGoal_perceived"] = perceived_vector.get_output_port()
     if controller.HasOutputPort("control_point"):
         log_ports["control_point"] = controller.GetOutputPort("control_point")
     loggers = {}

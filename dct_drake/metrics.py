@@ -35,8 +35,10 @@ Definitions (the README quotes these):
   (b) ``overshoot_passes``: with ``u`` the unit vector from the gripper's initial position to
       the final goal position, the signed overshoot ``s = (p_WG - p_WGoal) . u`` (positive once
       the gripper is past the goal); each upward crossing of ``s`` from ``<= band`` to ``> band``
-      counts once, at any time. A log that starts with ``s > band`` is not an event; when the
-      gripper starts at the final goal (``u`` undefined) there are no passes.
+      counts once, at any time, when the gripper made it: the gripper at that sample must also
+      be past the previous sample's goal by more than ``band`` (a goal that steps back toward
+      the gripper is the target's doing). A log that starts with ``s > band`` is not an event;
+      when the gripper starts at the final goal (``u`` undefined) there are no passes.
 
   A pass after the disturbance also leaves the band, so it may count in both (a) and (b); the
   two parts are reported separately as well.
@@ -136,6 +138,26 @@ def approach_overshoot(p_WG, p_WGoal):
     if not distance > 1e-12:
         return np.zeros(len(p_WG))
     return (p_WG - p_WGoal) @ (approach / distance)
+
+
+def count_gripper_passes(p_WG, p_WGoal, band):
+    """Upward crossings of ``approach_overshoot`` above ``band`` that the gripper makes.
+
+    A crossing at sample k counts when the gripper at k is past the goal of sample k - 1 by
+    more than ``band`` too: a goal that jumps back toward the gripper (a target step) puts the
+    gripper "past" it without the gripper moving, and that is the target's doing, not an
+    overshoot of the controller.
+    """
+    p_WG = np.asarray(p_WG, dtype=float)
+    p_WGoal = np.asarray(p_WGoal, dtype=float)
+    s = approach_overshoot(p_WG, p_WGoal)
+    if len(s) < 2 or not np.any(s):
+        return 0
+    approach = p_WGoal[-1] - p_WG[0]
+    u = approach / np.linalg.norm(approach)
+    s_held_goal = (p_WG[1:] - p_WGoal[:-1]) @ u
+    crossings = (s[:-1] <= band) & (s[1:] > band) & (s_held_goal > band)
+    return int(np.count_nonzero(crossings))
 
 
 def _max_abs(x):
@@ -333,8 +355,8 @@ def compute_metrics(
     duration_s = settle_t - t[0] if settled else math.inf
 
     band_exits = count_band_exits(t, e_norm, overshoot_band_m, after_s=disturbance_end_s)
-    overshoot_passes = count_upward_crossings(
-        approach_overshoot(log.p_WG, log.p_WGoal), overshoot_band_m
+    overshoot_passes = count_gripper_passes(
+        log.p_WG, log.p_WGoal, overshoot_band_m
     )
     collision = bool(log.collision is not None and np.any(log.collision))
     target_lost = bool(log.target_lost is not None and np.any(log.target_lost))

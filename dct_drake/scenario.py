@@ -182,6 +182,69 @@ class DctConfig:
 FORCING_CHOICES = ("decoupled", "classic")
 
 
+PERCEPTION_MODES = ("camera", "ground_truth")
+FAULT_KINDS = ("nan", "too_few", "collinear", "jump", "stale", "blackout")
+
+
+@dc.dataclass(kw_only=True)
+class PerceptionFault:
+    """A window in which every delivered camera frame is corrupted, to test the safeguards.
+
+    ``kind``: "nan" (non-finite keypoints and pose), "too_few" (2 keypoints left),
+    "collinear" (keypoints on a line), "jump" (target 0.5 m farther along the view),
+    "stale" (an old frame delivered again), "blackout" (no frame at all).
+    """
+
+    kind: str = "blackout"
+    t_start: float = 0.0
+    t_end: float = 0.0
+
+
+@dc.dataclass(kw_only=True)
+class PerceptionConfig:
+    """How the controller sees the target: the simulated wrist camera, or ground truth.
+
+    Defaults are paper-like: the Kinova vision module's 640x480 colour calibration, 0.5 px
+    pixel noise, a D400-class depth error growing with the square of range, 30 Hz frames
+    delivered 30 ms late. The camera is the arm's ``camera_color_frame``.
+    """
+
+    mode: str = "camera"
+    """"camera" (simulated wrist camera + PnP, the default) or "ground_truth" (the true
+    target pose and keypoints, no delay)."""
+    width: int = 640
+    height: int = 480
+    fx: float = 653.68
+    """Focal lengths and principal point (px)."""
+    fy: float = 651.86
+    cx: float = 311.75
+    cy: float = 232.40
+    pixel_sigma_px: float = 0.5
+    """Pixel noise of each keypoint (px, standard deviation)."""
+    depth_subpixel_px: float = 0.08
+    """Stereo subpixel error s of the depth model sigma_Z = s Z^2 / (f B) (px)."""
+    depth_baseline_m: float = 0.050
+    """Stereo baseline B of the depth model (m)."""
+    frame_rate_hz: float = 30.0
+    latency_s: float = 0.030
+    """Delay from capture to delivery (s)."""
+    dropout_rate: float = 0.0
+    """Probability that a frame is lost (0..1)."""
+    outlier_rate: float = 0.0
+    """Probability that a keypoint is an outlier (0..1); enables RANSAC PnP."""
+    outlier_px: float = 40.0
+    """Displacement of an outlier keypoint (px)."""
+    min_depth_m: float = 0.07
+    """Points closer than this are not measured (m)."""
+    lost_timeout_s: float = 0.5
+    """Without a valid frame for this long the target is lost and the arm ramps to rest (s)."""
+    max_target_speed_m_s: float = 0.5
+    """Fastest plausible target (m/s): a jump between accepted frames beyond twice what this
+    speed allows (plus 1 cm) is rejected."""
+    faults: typing.List[PerceptionFault] = dc.field(default_factory=list)
+    """Injected measurement faults (none by default)."""
+
+
 @dc.dataclass(kw_only=True)
 class Scenario:
     """Everything that defines one trial, apart from the method under test."""
@@ -204,6 +267,7 @@ class Scenario:
     obstacles: typing.List[ObstacleConfig] = dc.field(default_factory=list)
     success: SuccessConfig = dc.field(default_factory=SuccessConfig)
     dct: DctConfig = dc.field(default_factory=DctConfig)
+    perception: PerceptionConfig = dc.field(default_factory=PerceptionConfig)
 
     @property
     def demonstration_path(self) -> Path:
@@ -422,6 +486,37 @@ class _Validator:
             self._fail("dct.num_basis", f"({s.dct.num_basis}) must be at least 2")
         if s.dct.forcing not in FORCING_CHOICES:
             self._fail("dct.forcing", f"({s.dct.forcing!r}) must be one of {FORCING_CHOICES}")
+
+        self._perception("perception", s.perception)
+
+    def _perception(self, field, p):
+        if p.mode not in PERCEPTION_MODES:
+            self._fail(field + ".mode", f"({p.mode!r}) must be one of {PERCEPTION_MODES}")
+        for name in ("width", "height"):
+            if getattr(p, name) < 1:
+                self._fail(f"{field}.{name}", f"({getattr(p, name)}) must be at least 1 px")
+        for name in (
+            "fx", "fy", "depth_subpixel_px", "depth_baseline_m", "frame_rate_hz",
+            "min_depth_m", "lost_timeout_s", "max_target_speed_m_s",
+        ):
+            self._positive(f"{field}.{name}", getattr(p, name))
+        for name in ("cx", "cy", "pixel_sigma_px", "latency_s", "outlier_px"):
+            self._non_negative(f"{field}.{name}", getattr(p, name))
+        for name in ("dropout_rate", "outlier_rate"):
+            value = getattr(p, name)
+            self._finite(f"{field}.{name}", value)
+            if not 0 <= value <= 1:
+                self._fail(f"{field}.{name}", f"({value}) must be within [0, 1]")
+        if p.dropout_rate == 1:
+            self._fail(field + ".dropout_rate", "(1.0) would never deliver a frame")
+        for i, fault in enumerate(p.faults):
+            where = f"{field}.faults[{i}]"
+            if fault.kind not in FAULT_KINDS:
+                self._fail(where + ".kind", f"({fault.kind!r}) must be one of {FAULT_KINDS}")
+            self._non_negative(where + ".t_start", fault.t_start)
+            self._finite(where + ".t_end", fault.t_end)
+            if fault.t_end < fault.t_start:
+                self._fail(where + ".t_end", f"({fault.t_end}) is before t_start ({fault.t_start})")
 
     def _segment(self, field, segment):
         if isinstance(segment, Step):

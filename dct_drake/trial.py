@@ -24,6 +24,9 @@ class TrialResult:
     log: TrialLog
     series: dict
     """Every logged signal by name: ``t`` (n,) and the logger's data as (n, size) arrays."""
+    perception_counts: dict = None
+    """How many delivered frames the measurement gate accepted or rejected, by reason
+    (``GateReason`` names); None with ground-truth perception."""
 
 
 def _series(tracking, context):
@@ -42,7 +45,7 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
     the same seed replays the same target and noise for every method.
     """
     seed = scenario.seed if seed is None else int(seed)
-    tracking = build_tracking_diagram(scenario, method, meshcat=meshcat)
+    tracking = build_tracking_diagram(scenario, method, seed=seed, meshcat=meshcat)
     simulator = Simulator(tracking.diagram)
     context = simulator.get_mutable_context()
     if record_html and tracking.meshcat_visualizer is not None:
@@ -68,7 +71,9 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
         v_commanded=series["commanded_velocity"],
         v_measured=series["robot_state"][:, nq:],
         collision=series["penetration"][:, 0] > 0.0,
-        target_lost=False,
+        target_lost=(
+            series["perception_status"][:, 0] > 0.5 if "perception_status" in series else False
+        ),
         wall_time_s=wall_time_s,
     )
     metrics = compute_metrics(
@@ -80,7 +85,20 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
         method=method,
         seed=seed,
     )
-    return TrialResult(metrics=metrics, log=log, series=series)
+    return TrialResult(
+        metrics=metrics,
+        log=log,
+        series=series,
+        perception_counts=_perception_counts(tracking, context),
+    )
+
+
+def _perception_counts(tracking, context):
+    if not tracking.diagram.HasSubsystemNamed("target_estimator"):
+        return None
+    estimator = tracking.diagram.GetSubsystemByName("target_estimator")
+    gate = estimator.gate(estimator.GetMyContextFromRoot(context))
+    return {reason.name: count for reason, count in gate.counts.items()}
 
 
 def summary_line(metrics):
@@ -103,6 +121,10 @@ def write_trial_outputs(result, out_dir, *, plots=True):
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(result.metrics.to_dict(), indent=2) + "\n")
+    if result.perception_counts is not None:
+        (out_dir / "perception.json").write_text(
+            json.dumps(result.perception_counts, indent=2) + "\n"
+        )
     np.savez_compressed(out_dir / "log.npz", **result.series)
     if plots:
         from dct_drake.plots import plot_paths, plot_tracking_errors

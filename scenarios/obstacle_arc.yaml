@@ -3,8 +3,9 @@
 # Frames (see dct_drake/scenario.py): world = robot base, +z up, table top at z = 0; the
 # target origin is the centre of the 6 cm box, so it rests on the table at z = 0.03.
 #
-# Geometry: the grasp frame starts at (0.40, 0, 0.30) pointing down (initial_q from an IK
-# solve); the grasp point is 10 cm above the box centre, (0.68, y, 0.13). The wall spans
+# Geometry: the grasp frame starts at (0.40, 0, 0.30), tilted 48 deg forward so that the
+# wrist camera looks at the target (initial_q from an IK solve with a gaze constraint); the
+# grasp point is 10 cm above the box centre, (0.68, y, 0.13). The wall spans
 # x in [0.53, 0.56], y in [-0.20, 0.20], z in [0, 0.26]. The straight line from start to
 # grasp passes the wall at z ~ 0.21, below its top, so a direct approach runs into it; the
 # demonstration's arc (0.15 m above the chord) passes it at z ~ 0.36.
@@ -15,7 +16,7 @@ duration_s: 15.0
 control_rate_hz: 100.0
 seed: 0
 robot:
-  initial_q: [-0.176, 0.239, 3.371, -1.647, -0.057, -1.261, 0.065]  # rad
+  initial_q: [0.007, -0.135, 3.136, -2.321, -0.001, -0.223, 1.569]  # rad
   max_joint_speed: 1.0472  # rad/s
 target:
   initial_pose: {translation: [0.68, 0.0, 0.03], rotation: !Rpy {deg: [0, 0, 0]}}

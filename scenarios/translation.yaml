@@ -10,7 +10,9 @@ duration_s: 15.0
 control_rate_hz: 100.0
 seed: 0
 robot:
-  initial_q: [0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57]  # rad
+  # The grasp frame starts at (0.45, 0, 0.40), tilted 18 deg from straight down, with the
+  # wrist camera looking at (0.60, 0, 0.03): the target is in view from the first frame.
+  initial_q: [-0.004, 0.102, 3.151, -1.538, -0.004, -1.185, 1.564]  # rad
   max_joint_speed: 1.0472  # rad/s
 target:
   initial_pose: {translation: [0.60, 0.0, 0.03], rotation: !Rpy {deg: [0, 0, 0]}}

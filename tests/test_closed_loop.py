@@ -47,10 +47,11 @@ def test_mixed_disturbance_respects_the_joint_speed_cap(mixed):
 
 
 def test_mixed_disturbance_control_points_approach_the_goal_monotonically(mixed):
-    """The constraint points' distance to the goal of their own tick never grows."""
+    """The constraint points' distance to the goal of their own tick never grows (the goal
+    the controller saw: the perceived one)."""
     t = mixed.series["t"]
     control = mixed.series["control_point"][:, 1:4]
-    goal = mixed.series["X_WGoal"][:, :3]
+    goal = mixed.series["X_WGoal_perceived"][:, :3]
     before = np.linalg.norm(control[:-1] - goal[1:], axis=1)
     after = np.linalg.norm(control[1:] - goal[1:], axis=1)
     moved = np.any(control[1:] != control[:-1], axis=1)

@@ -284,3 +284,22 @@ def test_bad_input_names_the_field():
         TrialMetrics.from_dict({"typo": 1})
     with pytest.raises(TypeError, match="TrialLog"):
         compute_metrics({"t": t})
+
+
+def test_goal_stepping_back_toward_the_gripper_is_not_an_overshoot():
+    from dct_drake.metrics import count_gripper_passes
+
+    n = 50
+    # Approach along +x toward a goal at x = 0.5; the gripper holds at 0.495.
+    p_WG = np.zeros((n, 3))
+    p_WG[:, 0] = np.minimum(np.linspace(0.0, 1.5, n), 0.495)  # there by sample 17
+    p_WGoal = np.tile([0.5, 0.0, 0.0], (n, 1))
+    assert count_gripper_passes(p_WG, p_WGoal, 0.010) == 0
+    # The target steps 3 cm back toward the start: the gripper is suddenly 25 mm "past".
+    stepped = p_WGoal.copy()
+    stepped[30:, 0] = 0.47
+    assert count_gripper_passes(p_WG, stepped, 0.010) == 0
+    # The gripper itself running 20 mm past the goal is one pass.
+    overshooting = p_WG.copy()
+    overshooting[40:45, 0] = 0.52
+    assert count_gripper_passes(overshooting, p_WGoal, 0.010) == 1

@@ -8,12 +8,19 @@ Every method's factory takes a ``MethodInputs`` and returns a Diagram with
 - outputs ``desired_state`` ([q_d, v_d] for the plant's PD actuators) and
   ``commanded_velocity`` (the joint velocities commanded, rad/s).
 
-Further outputs are method-specific (e.g. ``control_point`` for ours).
+Optional inputs, connected when a method declares them: ``velocity_scale`` (the perception
+side's [0, 1] factor that ramps the arm to rest when the target is lost) and ``keypoints_W``
+(the target's measured keypoints in world, 3n, NaN where unmeasured). Further outputs are
+method-specific (e.g. ``control_point`` for ours).
 """
 
 from dataclasses import dataclass
 
 from dct_drake.methods import dct as _dct
+from dct_drake.methods import global_plan as _global_plan
+from dct_drake.methods import ibvs as _ibvs
+from dct_drake.methods import pbvs as _pbvs
+from dct_drake.methods import predictive as _predictive
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -28,8 +35,14 @@ class MethodInputs:
 
 METHODS = {
     "dct": _dct.make_dct_controller,
+    "dct-keypoint": _dct.make_dct_keypoint_controller,
     "dct-classic-forcing": _dct.make_dct_classic_forcing_controller,
     "dct-no-timescale": _dct.make_dct_no_timescale_controller,
+    "pbvs": _pbvs.make_pbvs_controller,
+    "pbvs-ff": _pbvs.make_pbvs_ff_controller,
+    "ibvs": _ibvs.make_ibvs_controller,
+    "predictive": _predictive.make_predictive_controller,
+    "global-plan": _global_plan.make_global_plan_controller,
 }
 
 

@@ -6,9 +6,11 @@ from pydrake.systems.framework import DiagramBuilder
 
 from dct_drake.demos import load_demonstration
 from dct_drake.primitive import DctParams, DctPrimitive
-from dct_drake.systems.control_laws import PoseVelocityController
+from dct_drake.models import CAMERA_COLOR_FRAME
+from dct_drake.systems.control_laws import KeypointVelocityController, PoseVelocityController
 from dct_drake.systems.dct import ConstraintPointSelectorSystem, DctGenerator
 from dct_drake.systems.diff_ik import DifferentialIkCommander
+from dct_drake.target_motion import box_corners
 
 
 MAX_JOINT_ACCELERATION = 8.0
@@ -50,14 +52,42 @@ def add_diff_ik(builder, inputs):
     )
 
 
-def _make(inputs, primitive, *, eta):
+def export_diff_ik(builder, diff_ik):
+    """Exports the commander's ports that every method shares."""
+    builder.ExportInput(diff_ik.GetInputPort("robot_state"), "robot_state")
+    builder.ExportInput(diff_ik.GetInputPort("velocity_scale"), "velocity_scale")
+    builder.ExportOutput(diff_ik.GetOutputPort("desired_state"), "desired_state")
+    builder.ExportOutput(diff_ik.GetOutputPort("commanded_velocity"), "commanded_velocity")
+
+
+def camera_in_gripper(inputs):
+    """X_EC: the wrist camera's pose in the controlled gripper frame E (fixed)."""
+    plant = inputs.plant
+    camera = plant.GetFrameByName(CAMERA_COLOR_FRAME, inputs.model_instance)
+    return plant.CalcRelativeTransform(plant.CreateDefaultContext(), inputs.frame_E, camera)
+
+
+def _make(inputs, primitive, *, eta, law="pose"):
     period = 1.0 / inputs.scenario.control_rate_hz
     builder = DiagramBuilder()
     generator = builder.AddNamedSystem("dct_generator", DctGenerator(primitive=primitive, eta=eta))
     selector = builder.AddNamedSystem(
         "constraint_point_selector", ConstraintPointSelectorSystem(period_s=period)
     )
-    law = builder.AddNamedSystem("pose_velocity_controller", PoseVelocityController(dt=period))
+    if law == "pose":
+        law = builder.AddNamedSystem(
+            "pose_velocity_controller", PoseVelocityController(dt=period)
+        )
+    else:
+        law = builder.AddNamedSystem(
+            "keypoint_velocity_controller",
+            KeypointVelocityController(
+                X_EC=camera_in_gripper(inputs),
+                dt=period,
+                num_keypoints=len(box_corners(inputs.scenario.target.size)),
+            ),
+        )
+        builder.ExportInput(law.GetInputPort("keypoints_W"), "keypoints_W")
     diff_ik = add_diff_ik(builder, inputs)
     builder.Connect(generator.get_output_port(), selector.get_input_port())
     builder.Connect(selector.GetOutputPort("X_WNext"), law.GetInputPort("X_WE_desired"))
@@ -65,9 +95,7 @@ def _make(inputs, primitive, *, eta):
     builder.ExportInput(generator.GetInputPort("X_WGoal"), "X_WGoal")
     builder.ExportInput(generator.GetInputPort("X_WE"), "X_WE")
     builder.ConnectInput("X_WE", law.GetInputPort("X_WE"))
-    builder.ExportInput(diff_ik.GetInputPort("robot_state"), "robot_state")
-    builder.ExportOutput(diff_ik.GetOutputPort("desired_state"), "desired_state")
-    builder.ExportOutput(diff_ik.GetOutputPort("commanded_velocity"), "commanded_velocity")
+    export_diff_ik(builder, diff_ik)
     builder.ExportOutput(selector.GetOutputPort("control_point"), "control_point")
     diagram = builder.Build()
     diagram.set_name("dct_controller")
@@ -78,6 +106,12 @@ def make_dct_controller(inputs):
     """The paper's method with the scenario's parameters."""
     scenario = inputs.scenario
     return _make(inputs, fit_scenario_primitive(scenario), eta=scenario.dct.eta)
+
+
+def make_dct_keypoint_controller(inputs):
+    """The paper's method with its keypoint law: least squares over keypoint correspondences."""
+    scenario = inputs.scenario
+    return _make(inputs, fit_scenario_primitive(scenario), eta=scenario.dct.eta, law="keypoint")
 
 
 def make_dct_classic_forcing_controller(inputs):

@@ -9,9 +9,9 @@ shared ``DifferentialIkCommander`` turns into capped joint velocities.
   the SE(3) residual, optionally with a target-velocity feed-forward.
 - ``GoalVelocityEstimator``: an alpha-beta filter on the goal pose samples (position in R^3,
   rotation on SO(3)) that estimates the goal's spatial velocity.
-- ``point_interaction_matrix`` / ``IbvsController``: image-based visual servoing on point
-  features through the interaction matrix (Chaumette & Hutchinson 2006), with the measured
-  depth.
+- ``point_interaction_matrix`` / ``IbvsController``: image-based visual servoing on the
+  measured target keypoints through the point-feature interaction matrix (Chaumette &
+  Hutchinson 2006), with the measured depth.
 - ``HorizonQp`` / ``PredictiveController``: a short-horizon trajectory QP that tracks the goal
   predicted at constant velocity, under velocity and acceleration bounds.
 
@@ -27,7 +27,7 @@ from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from dct_drake.camera import CameraIntrinsics, project
 from dct_drake.keypoint_control import camera_to_gripper_velocity
@@ -148,7 +148,7 @@ class GoalVelocityEstimator(LeafSystem):
 
     An ``AlphaBetaPoseFilter`` sampled every ``period_s``. The outputs already include the
     sample at the current tick (the periodic update commits the same step), so a law that reads
-    them at a tick sees no extra delay. ``V_WGoal`` is ``[w; v]`` (rad/s, m/s) in world, about
+    them at a tick sees no extra delay; read them at the ticks only. ``V_WGoal`` is ``[w; v]`` (rad/s, m/s) in world, about
     the goal's origin.
     """
 
@@ -272,58 +272,6 @@ def ibvs_camera_twist(p_CK, s_desired, *, gain, intrinsics):
     return -gain * (np.linalg.pinv(L) @ error)
 
 
-def goal_keypoints_C(X_WGoal, X_WC, *, X_TG, p_TK):
-    """Target keypoints in the camera frame (n, 3), with the target where the goal puts it.
-
-    ``X_WT = X_WGoal X_TG^-1``; the stand-in for a keypoint detector with perfect depth.
-    """
-    X_CT = X_WC.inverse().multiply(X_WGoal.multiply(X_TG.inverse()))
-    return X_CT.multiply(np.asarray(p_TK, dtype=float).T).T
-
-
-class GoalKeypointsInCamera(LeafSystem):
-    """Target keypoints as the wrist camera would see them, computed from the goal.
-
-    .. pydrake_system::
-
-        name: GoalKeypointsInCamera
-        input_ports:
-        - X_WGoal
-        - robot_state
-        output_ports:
-        - p_CK
-
-    ``p_CK`` (3n) is ``goal_keypoints_C`` flattened row by row, the camera pose ``X_WC`` being
-    the plant frame ``camera_frame`` at the arm's measured positions. This is the one place to
-    swap for measured keypoints (same port, same layout).
-    """
-
-    def __init__(self, *, plant, camera_frame, model_instance, X_TG, p_TK):
-        super().__init__()
-        self._plant = plant
-        self._frame = camera_frame
-        self._instance = model_instance
-        self._plant_context = plant.CreateDefaultContext()
-        self._X_TG = X_TG
-        self._p_TK = np.asarray(p_TK, dtype=float).reshape(-1, 3)
-        nq = plant.num_positions(model_instance)
-        self._nq = nq
-        self._goal = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
-        self._state = self.DeclareVectorInputPort(
-            "robot_state", plant.num_multibody_states(model_instance)
-        )
-        self.DeclareVectorOutputPort("p_CK", 3 * len(self._p_TK), self._calc_keypoints)
-
-    def _calc_keypoints(self, context, output):
-        q = self._state.Eval(context)[: self._nq]
-        self._plant.SetPositions(self._plant_context, self._instance, q)
-        X_WC = self._frame.CalcPoseInWorld(self._plant_context)
-        output.SetFromVector(
-            goal_keypoints_C(self._goal.Eval(context), X_WC, X_TG=self._X_TG, p_TK=self._p_TK)
-            .ravel()
-        )
-
-
 class IbvsController(LeafSystem):
     """Image-based servoing on point features, converted to the grasp frame's twist.
 
@@ -331,19 +279,23 @@ class IbvsController(LeafSystem):
 
         name: IbvsController
         input_ports:
-        - p_CK
+        - keypoints_W
         - X_WE
         output_ports:
         - V_WE_desired
 
-    ``p_CK`` (3n): the keypoints now, in the camera frame. The desired features are the
-    keypoints' pixels with E at the goal, ``p_C*K = X_EC^-1 X_TG^-1 p_TK``, which do not depend
-    on where the target is. The camera twist ``ibvs_camera_twist`` becomes E's twist through
-    the rigid camera mount ``X_EC`` (``camera_to_gripper_velocity``), then is saturated to the
-    Cartesian limits. There is no trajectory constraint: the features go straight in the image.
+    ``keypoints_W`` (3n, m): the target's measured keypoints in world, NaN rows unmeasured.
+    They are expressed in the camera frame C of the current gripper pose, ``X_WC = X_WE X_EC``
+    (the camera is rigidly mounted at ``X_EC``), whose z is the depth the interaction matrix
+    uses. The desired features are the keypoints' pixels with E at the goal,
+    ``p_C*K = X_EC^-1 X_TG^-1 p_TK``, which do not depend on where the target is. The camera
+    twist ``ibvs_camera_twist`` over the measured keypoints becomes E's twist
+    (``camera_to_gripper_velocity``), saturated to the Cartesian limits. Fewer than
+    ``min_keypoints`` measured keypoints, or one behind the camera, command no motion. There
+    is no trajectory constraint: the features go straight in the image.
     """
 
-    def __init__(self, *, gain, X_EC, X_TG, p_TK, intrinsics=None,
+    def __init__(self, *, gain, X_EC, X_TG, p_TK, intrinsics=None, min_keypoints=4,
                  max_linear=CARTESIAN_LINEAR_SPEED_LIMIT,
                  max_angular=CARTESIAN_ANGULAR_SPEED_LIMIT):
         super().__init__()
@@ -352,12 +304,13 @@ class IbvsController(LeafSystem):
         self._gain = float(gain)
         self._X_EC = X_EC
         self._intrinsics = intrinsics if intrinsics is not None else CameraIntrinsics()
+        self._min_keypoints = int(min_keypoints)
         self._limits = dict(max_linear=max_linear, max_angular=max_angular)
         p_TK = np.asarray(p_TK, dtype=float).reshape(-1, 3)
         # The target as seen with E at the goal: X_CT = X_EC^-1 X_GT, with G = E there.
         X_CT_desired = X_EC.inverse().multiply(X_TG.inverse())
         self._s_desired = pixel_features(X_CT_desired.multiply(p_TK.T).T, self._intrinsics)
-        self._keypoints = self.DeclareVectorInputPort("p_CK", 3 * len(p_TK))
+        self._keypoints = self.DeclareVectorInputPort("keypoints_W", 3 * len(p_TK))
         self._measured = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
         self.DeclareVectorOutputPort("V_WE_desired", 6, self._calc_velocity)
 
@@ -367,15 +320,17 @@ class IbvsController(LeafSystem):
         return self._s_desired.copy()
 
     def _calc_velocity(self, context, output):
-        p_CK = self._keypoints.Eval(context).reshape(-1, 3)
+        p_WK = self._keypoints.Eval(context).reshape(-1, 3)
+        valid = np.all(np.isfinite(p_WK), axis=1)
         X_WE = self._measured.Eval(context)
-        if not (np.all(np.isfinite(p_CK)) and np.all(p_CK[:, 2] > 0)):
-            # No usable measurement: stop rather than guess.
+        X_WC = X_WE.multiply(self._X_EC)
+        p_CK = X_WC.inverse().multiply(p_WK[valid].T).T
+        if np.count_nonzero(valid) < self._min_keypoints or not np.all(p_CK[:, 2] > 0):
             output.SetFromVector(np.zeros(6))
             return
-        V_WC_C = ibvs_camera_twist(p_CK, self._s_desired, gain=self._gain,
+        s_desired = self._s_desired.reshape(-1, 2)[valid].ravel()
+        V_WC_C = ibvs_camera_twist(p_CK, s_desired, gain=self._gain,
                                    intrinsics=self._intrinsics)
-        X_WC = X_WE.multiply(self._X_EC)
         V_WE = camera_to_gripper_velocity(
             SpatialVelocity(w=V_WC_C[:3], v=V_WC_C[3:]), X_WC, X_WE
         )
@@ -508,13 +463,11 @@ class PredictiveController(LeafSystem):
         self._state_index = self.DeclareDiscreteState(6)
         self._output = self.DeclareVectorOutputPort("V_WE_desired", 6, self._calc_velocity)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.solve_count = 0
 
     def _command(self, context):
         V_prev = context.get_discrete_state(self._state_index).get_value()
         e_0 = pose_error_twist(self._measured.Eval(context), self._goal.Eval(context))
         V = self._qp.solve(e_0, self._goal_velocity.Eval(context), V_prev)
-        self.solve_count += 1
         return saturate_twist(self._qp.clip(V[0], V_prev))
 
     def _calc_velocity(self, context, output):

@@ -6,6 +6,12 @@ from pydrake.common.value import Value
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from dct_drake.keypoint_control import (
+    DegenerateKeypointsError,
+    camera_to_gripper_velocity,
+    camera_twist_from_keypoints,
+)
+
 
 def pose_differential_velocity(X_WE, X_WNext, dt):
     """Spatial velocity V_WE = [w_WE, v_WE] (rad/s, m/s) that moves E onto X_WNext in dt.
@@ -55,3 +61,55 @@ class PoseVelocityController(LeafSystem):
                 self._measured.Eval(context), self._desired.Eval(context), self._dt
             )
         )
+
+
+class KeypointVelocityController(LeafSystem):
+    """The paper's keypoint law: the gripper twist that moves the seen keypoints where they
+    should appear from the next control point.
+
+    .. pydrake_system::
+
+        name: KeypointVelocityController
+        input_ports:
+        - X_WE
+        - X_WE_desired
+        - keypoints_W
+        output_ports:
+        - V_WE_desired
+
+    ``keypoints_W`` are the target's measured keypoints in world (3n, m; NaN rows are
+    unmeasured). With the camera rigidly mounted at ``X_EC`` on the gripper frame E, they are
+    expressed in the camera frame as seen from the current gripper pose ``X_WE`` (X_curr) and
+    from the next control point ``X_WE_desired`` (X_next); the camera twist that moves the
+    first set onto the second in ``dt`` is solved by least squares over all correspondences
+    (``dct_drake.keypoint_control``) and carried over to E, in world. Fewer than 3 valid or
+    degenerate keypoints command no motion.
+    """
+
+    def __init__(self, *, X_EC, dt, num_keypoints):
+        super().__init__()
+        if not dt > 0:
+            raise ValueError(f"KeypointVelocityController: dt must be positive, got {dt}")
+        self._X_EC = X_EC
+        self._dt = dt
+        self._measured = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
+        self._desired = self.DeclareAbstractInputPort(
+            "X_WE_desired", Value(RigidTransform())
+        )
+        self._keypoints = self.DeclareVectorInputPort("keypoints_W", 3 * num_keypoints)
+        self.DeclareVectorOutputPort("V_WE_desired", 6, self._calc_velocity)
+
+    def _calc_velocity(self, context, output):
+        p_WK = self._keypoints.Eval(context).reshape(-1, 3)
+        p_WK = p_WK[np.all(np.isfinite(p_WK), axis=1)]
+        X_WE = self._measured.Eval(context)
+        X_WC = X_WE.multiply(self._X_EC)
+        X_WC_next = self._desired.Eval(context).multiply(self._X_EC)
+        p_C_curr = X_WC.inverse().multiply(p_WK.T).T
+        p_C_next = X_WC_next.inverse().multiply(p_WK.T).T
+        try:
+            V_WC_C = camera_twist_from_keypoints(p_C_curr, p_C_next, self._dt)
+        except DegenerateKeypointsError:
+            output.SetFromVector(np.zeros(6))
+            return
+        output.SetFromVector(camera_to_gripper_velocity(V_WC_C, X_WC, X_WE).get_coeffs())

@@ -90,7 +90,7 @@ class ConstraintPointSelectorSystem(LeafSystem):
     trajectory; the outputs show the point that the tick at the present time picks, so that
     systems updated at the same tick see the new point, not the previous one. Before the first
     tick (j = -1) the pick is the trajectory's first point, the latched start.
-    ``control_point`` is ``[index, coordinates (6)]``.
+    ``control_point`` is the committed state ``[j, coordinates (6)]``, for loggers.
     """
 
     def __init__(self, *, period_s, tol=1e-9):
@@ -105,7 +105,7 @@ class ConstraintPointSelectorSystem(LeafSystem):
         self.DeclareAbstractOutputPort(
             "X_WNext", lambda: Value(RigidTransform()), self._calc_pose
         )
-        self.DeclareVectorOutputPort("control_point", 7, self._calc_control_point)
+        self.DeclareStateOutputPort("control_point", self._state_index)
 
     def _select(self, context):
         trajectory = self._trajectory_port.Eval(context)
@@ -134,9 +134,6 @@ class ConstraintPointSelectorSystem(LeafSystem):
         trajectory, k = self._select(context)
         output.set_value(trajectory.pose(trajectory.coordinates[k]))
 
-    def _calc_control_point(self, context, output):
-        trajectory, k = self._select(context)
-        output.SetFromVector(np.concatenate([[k], trajectory.coordinates[k]]))
 
 
 __all__ = ["ConstraintPointSelectorSystem", "DctGenerator", "GeneralizedTrajectory"]

@@ -20,6 +20,7 @@ class DifferentialIkCommander(LeafSystem):
         input_ports:
         - V_WE_desired
         - robot_state
+        - velocity_scale (optional)
         output_ports:
         - desired_state
         - commanded_velocity
@@ -29,7 +30,8 @@ class DifferentialIkCommander(LeafSystem):
     and the joint position limits, with the start posture as nominal. ``desired_state`` is
     ``[q_k + v_k (t - t_k), v_k]``: q_d is interpolated between ticks rather than stepped, so
     the PD-controlled arm can follow it at the capped speed. A failed or non-finite solution
-    commands zero velocity. ``robot_state`` (the measured arm state) seeds q_k at
+    commands zero velocity. When connected, ``velocity_scale`` (in [0, 1]) scales v_k: the
+    perception side ramps it to zero when the target is lost. ``robot_state`` (the measured arm state) seeds q_k at
     initialization.
     """
 
@@ -71,6 +73,7 @@ class DifferentialIkCommander(LeafSystem):
         self._params = params
         self._V_port = self.DeclareVectorInputPort("V_WE_desired", 6)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
+        self._scale_port = self.DeclareVectorInputPort("velocity_scale", 1)
         # [q_k, v_k, t_k]
         self._state_index = self.DeclareDiscreteState(2 * nq + 1)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
@@ -114,6 +117,9 @@ class DifferentialIkCommander(LeafSystem):
         t = context.get_time()
         q = np.clip(q_k + v_k * (t - t_k), self._lower, self._upper)
         v = self._solve(q, v_k, self._V_port.Eval(context))
+        if self._scale_port.HasValue(context):
+            scale = float(self._scale_port.Eval(context)[0])
+            v *= np.clip(scale, 0.0, 1.0) if np.isfinite(scale) else 0.0
         discrete_state.set_value(self._state_index, np.concatenate([q, v, [t]]))
 
     def _calc_desired_state(self, context, output):

@@ -1,0 +1,66 @@
+"""Image-based visual servoing baseline (``ibvs``), the RTMPose4VSG category.
+
+The target's measured keypoints (input ``keypoints_W``: the 8 box corners in world, NaN where
+unmeasured, from the perception side) are servoed in the image of the wrist camera
+``camera_color_frame``: the pixel residual ``s - s*`` goes to a camera twist through the
+pseudo-inverse of the point-feature interaction matrix with the measured depth,
+``V_C = -lambda L^+ (s - s*)``, which is then moved to the grasp frame and saturated to the
+Cartesian limits (0.5 m/s, 1.74 rad/s) before the shared differential-IK commander. ``s*``
+are the keypoints' pixels with the grasp frame at the goal (fixed by the grasp offset and the
+camera mount). There is no trajectory constraint: the features move straight toward ``s*``
+in the image. The grasp goal ``X_WGoal`` is not used: IBVS servos on the keypoints alone (the
+port is kept for the common method interface). Fewer than 4 measured keypoints command no
+motion.
+
+Parameter, tuned once and fixed for every trial:
+
+- ``GAIN = 10.0`` 1/s (lambda). Of 1, 2, 3, 4, 5, 8, 12 and 16 tried on the static and the
+  mixed scenario (ground-truth keypoints, the earlier start pose), none overshot; settling
+  stopped improving above about 8/s (3.1-3.2 s), where the joint speed cap limits the
+  approach.
+"""
+
+from pydrake.common.value import Value
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import PassThrough
+
+from dct_drake.camera import CameraIntrinsics
+from dct_drake.methods.dct import add_diff_ik, camera_in_gripper, export_diff_ik
+from dct_drake.systems.baselines import IbvsController
+from dct_drake.target_motion import box_corners
+
+GAIN = 10.0
+"""lambda (1/s) of the feature-residual law."""
+
+
+def make_ibvs_controller(inputs):
+    """Feature-residual servoing on the target box corners."""
+    scenario = inputs.scenario
+    perception = scenario.perception
+    intrinsics = CameraIntrinsics(
+        width=perception.width, height=perception.height,
+        fx=perception.fx, fy=perception.fy, cx=perception.cx, cy=perception.cy,
+    )
+    builder = DiagramBuilder()
+    law = builder.AddNamedSystem(
+        "ibvs",
+        IbvsController(
+            gain=GAIN,
+            X_EC=camera_in_gripper(inputs),
+            X_TG=scenario.grasp_offset.GetDeterministicValue(),
+            p_TK=box_corners(scenario.target.size),
+            intrinsics=intrinsics,
+        ),
+    )
+    # Terminates the interface's goal input, which IBVS does not use.
+    goal = builder.AddNamedSystem("unused_goal", PassThrough(Value(RigidTransform())))
+    diff_ik = add_diff_ik(builder, inputs)
+    builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
+    builder.ExportInput(goal.get_input_port(), "X_WGoal")
+    builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
+    builder.ExportInput(law.GetInputPort("keypoints_W"), "keypoints_W")
+    export_diff_ik(builder, diff_ik)
+    diagram = builder.Build()
+    diagram.set_name("ibvs_controller")
+    return diagram

@@ -1,0 +1,72 @@
+"""Predictive baseline (``predictive``), the TSCTO category: short-horizon trajectory QP.
+
+Each control tick the goal's twist is estimated from its samples (alpha-beta filter,
+``GoalVelocityEstimator``), the goal is predicted at constant velocity over the horizon, and
+``HorizonQp`` (a Drake ``MathematicalProgram`` solved by Clarabel) plans the grasp frame's
+twists over the horizon under per-component velocity and acceleration bounds, tracking the
+predicted goal in position and orientation (the residual linearised as
+``de/dt = V_goal - V``). The first twist goes to the shared differential-IK commander.
+
+Parameters, tuned once and fixed for every trial:
+
+- horizon ``NUM_STEPS = 10`` steps of ``STEP_S = 0.05`` s (0.5 s), terminal weight 5,
+  smoothness weight 0.02 (on |V_k - V_{k-1}|^2, against |e_k|^2 in m and rad);
+- bounds per component: 0.5 m/s, 1.74 rad/s (the Gen3's Cartesian limits), 2 m/s^2,
+  6 rad/s^2, the first step's against the previous command over one control period;
+- ``FILTER_ALPHA = 0.3`` (as pbvs-ff).
+
+Smoothness 0.05 and 0.1 and terminal weight 1 changed the mixed scenario's settling time by
+under 0.01 s.
+
+A solve takes about 0.6 ms (median) on this machine.
+"""
+
+from pydrake.systems.framework import DiagramBuilder
+
+from dct_drake.methods.dct import add_diff_ik, export_diff_ik
+from dct_drake.systems.baselines import GoalVelocityEstimator, HorizonQp, PredictiveController
+
+NUM_STEPS = 10
+STEP_S = 0.05
+TERMINAL_WEIGHT = 5.0
+SMOOTHNESS = 0.02
+MAX_LINEAR_ACCELERATION = 2.0
+"""m/s^2, per component."""
+MAX_ANGULAR_ACCELERATION = 6.0
+"""rad/s^2, per component."""
+FILTER_ALPHA = 0.3
+
+
+def make_horizon_qp(period_s):
+    """The predictive baseline's QP with the documented parameters."""
+    return HorizonQp(
+        num_steps=NUM_STEPS,
+        step_s=STEP_S,
+        period_s=period_s,
+        terminal_weight=TERMINAL_WEIGHT,
+        smoothness=SMOOTHNESS,
+        max_linear_acceleration=MAX_LINEAR_ACCELERATION,
+        max_angular_acceleration=MAX_ANGULAR_ACCELERATION,
+    )
+
+
+def make_predictive_controller(inputs):
+    """Goal-velocity estimate, constant-velocity prediction, short-horizon QP."""
+    period = 1.0 / inputs.scenario.control_rate_hz
+    builder = DiagramBuilder()
+    estimator = builder.AddNamedSystem(
+        "goal_velocity_estimator", GoalVelocityEstimator(period_s=period, alpha=FILTER_ALPHA)
+    )
+    law = builder.AddNamedSystem(
+        "predictive", PredictiveController(qp=make_horizon_qp(period), period_s=period)
+    )
+    diff_ik = add_diff_ik(builder, inputs)
+    builder.ExportInput(law.GetInputPort("X_WGoal"), "X_WGoal")
+    builder.ConnectInput("X_WGoal", estimator.GetInputPort("X_WGoal"))
+    builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
+    builder.Connect(estimator.GetOutputPort("V_WGoal"), law.GetInputPort("V_WGoal"))
+    builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
+    export_diff_ik(builder, diff_ik)
+    diagram = builder.Build()
+    diagram.set_name("predictive_controller")
+    return diagram

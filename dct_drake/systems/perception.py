@@ -1,0 +1,285 @@
+"""Perception in the loop: the simulated wrist camera and the gated target estimate."""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.common.value import Value
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+from dct_drake.camera import CameraIntrinsics, CameraNoise, SimulatedCamera
+from dct_drake.measurement import MeasurementGate, MeasurementGateParams
+
+
+def make_camera(perception, *, seed):
+    """The SimulatedCamera of a scenario's ``perception:`` section, seeded by the trial."""
+    intrinsics = CameraIntrinsics(
+        width=perception.width,
+        height=perception.height,
+        fx=perception.fx,
+        fy=perception.fy,
+        cx=perception.cx,
+        cy=perception.cy,
+    )
+    noise = CameraNoise(
+        pixel_sigma_px=perception.pixel_sigma_px,
+        depth_subpixel_px=perception.depth_subpixel_px,
+        depth_baseline_m=perception.depth_baseline_m,
+        dropout_rate=perception.dropout_rate,
+        outlier_rate=perception.outlier_rate,
+        outlier_px=perception.outlier_px,
+    )
+    return SimulatedCamera(
+        intrinsics,
+        noise,
+        seed=seed,
+        frame_rate_hz=perception.frame_rate_hz,
+        latency_s=perception.latency_s,
+        min_depth_m=perception.min_depth_m,
+    )
+
+
+def make_gate_params(perception):
+    """The measurement gate of a scenario's ``perception:`` section.
+
+    A pose is required: the DCT goal is built from the PnP pose of every accepted frame.
+    """
+    return MeasurementGateParams(
+        require_pose=True,
+        max_target_speed_m_s=perception.max_target_speed_m_s,
+        lost_timeout_s=perception.lost_timeout_s,
+        max_age_s=perception.latency_s + 2.0 / perception.frame_rate_hz,
+    )
+
+
+class CameraPerception(LeafSystem):
+    """The wrist camera: captures the target's keypoints and delivers frames late.
+
+    .. pydrake_system::
+
+        name: CameraPerception
+        input_ports:
+        - robot_state
+        - keypoints_W
+        output_ports:
+        - frame
+
+    At every frame period it captures the true keypoints ``keypoints_W`` (3n, m) from the
+    camera pose of the arm's state, with the noise, dropouts and PnP of
+    ``dct_drake.camera.SimulatedCamera``. ``frame`` is the newest frame delivered by now (a
+    ``dct_drake.camera.Frame``, or None before the first delivery). A frame's noise depends
+    only on the trial seed and its index, so a trial replays identically for every method.
+    """
+
+    def __init__(self, *, plant, camera_frame, model_instance, camera, p_TK):
+        super().__init__()
+        self._plant = plant
+        self._camera_frame = camera_frame
+        self._instance = model_instance
+        self._plant_context = plant.CreateDefaultContext()
+        self._camera = camera
+        self._p_TK = np.asarray(p_TK, dtype=float)
+        nx = plant.num_multibody_states(model_instance)
+        self._state_port = self.DeclareVectorInputPort("robot_state", nx)
+        self._keypoints_port = self.DeclareVectorInputPort("keypoints_W", self._p_TK.size)
+        # The frames captured and not yet superseded: the newest delivered one and those
+        # still in flight, oldest first.
+        self._frames_index = self.DeclareAbstractState(Value[object](()))
+        period = 1.0 / camera.scheduler.frame_rate_hz
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._capture)
+        self.DeclareAbstractOutputPort("frame", lambda: Value[object](None), self._calc_frame)
+
+    @property
+    def camera(self):
+        return self._camera
+
+    def _X_WC(self, context):
+        q = self._state_port.Eval(context)[: self._plant.num_positions(self._instance)]
+        self._plant.SetPositions(self._plant_context, self._instance, q)
+        return self._camera_frame.CalcPoseInWorld(self._plant_context)
+
+    def _capture(self, context, state):
+        t = context.get_time()
+        p_WK = self._keypoints_port.Eval(context).reshape(-1, 3)
+        frame = self._camera.capture(t, self._X_WC(context), p_WK, p_TK=self._p_TK, queue=False)
+        frames = context.get_abstract_state(self._frames_index).get_value()
+        delivered = [f for f in frames if f.t_delivery <= t]
+        pending = [f for f in frames if f.t_delivery > t]
+        kept = tuple(delivered[-1:] + pending + [frame])
+        state.get_mutable_abstract_state(self._frames_index).set_value(kept)
+
+    def _calc_frame(self, context, output):
+        t = context.get_time()
+        frames = context.get_abstract_state(self._frames_index).get_value()
+        delivered = [f for f in frames if f.t_delivery <= t]
+        output.set_value(delivered[-1] if delivered else None)
+
+
+class TargetEstimator(LeafSystem):
+    """Gates the delivered frames and holds the target estimate of the last accepted one.
+
+    .. pydrake_system::
+
+        name: TargetEstimator
+        input_ports:
+        - frame
+        output_ports:
+        - X_WT
+        - keypoints_W
+        - velocity_scale
+        - status
+
+    Every control tick a newly delivered frame goes through
+    ``dct_drake.measurement.MeasurementGate``: NaN or inf values, too few or degenerate
+    keypoints, impossible jumps and stale frames are rejected and the last valid estimate is
+    held. ``X_WT`` is ``X_WC(capture) * X_CT`` of the last accepted frame (before the first
+    frame arrives: ``X_WT_prior``, the pose whose detection started the approach);
+    ``keypoints_W`` its measured keypoints in world (3n, NaN where unmeasured).
+    ``velocity_scale`` ramps from 1 to 0 once no frame has been accepted for the lost timeout,
+    and returns to 1 when one is. ``status`` is ``[target_lost, time_since_valid_s,
+    accepted_frames, rejected_frames]``.
+    """
+
+    def __init__(self, *, gate_params, X_WT_prior, num_keypoints, period_s):
+        super().__init__()
+        self._gate_params = gate_params
+        self._X_WT_prior = X_WT_prior
+        self._n = num_keypoints
+        self._frame_port = self.DeclareAbstractInputPort("frame", Value[object](None))
+        self._gate_index = self.DeclareAbstractState(Value[object](None))
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._reset)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareAbstractOutputPort(
+            "X_WT", lambda: Value(RigidTransform()), self._calc_pose
+        )
+        self.DeclareVectorOutputPort("keypoints_W", 3 * num_keypoints, self._calc_keypoints)
+        self.DeclareVectorOutputPort("velocity_scale", 1, self._calc_scale)
+        self.DeclareVectorOutputPort("status", 4, self._calc_status)
+
+    def _reset(self, context, state):
+        # The gate keeps its history across ticks: a fresh one per simulation.
+        gate = MeasurementGate(self._gate_params)
+        gate.start_time = context.get_time()
+        gate.last_frame_index = None
+        state.get_mutable_abstract_state(self._gate_index).set_value(gate)
+
+    def gate(self, context):
+        """The ``MeasurementGate`` in ``context`` (its counts say what was rejected, why)."""
+        return context.get_abstract_state(self._gate_index).get_value()
+
+    def _update(self, context, state):
+        gate = state.get_mutable_abstract_state(self._gate_index).get_value()
+        frame = self._frame_port.Eval(context)
+        if frame is not None and frame.index != gate.last_frame_index:
+            gate.last_frame_index = frame.index
+            gate.update_frame(context.get_time(), frame)
+
+    def _time_since_valid(self, gate, t):
+        if gate.last is None:
+            return t - gate.start_time
+        return gate.time_since_valid(t)
+
+    def _calc_pose(self, context, output):
+        last = self.gate(context).last
+        if last is None:
+            output.set_value(self._X_WT_prior)
+        else:
+            output.set_value(last.X_WC.multiply(last.X_CT))
+
+    def _calc_keypoints(self, context, output):
+        last = self.gate(context).last
+        p_WK = np.full((self._n, 3), np.nan)
+        if last is not None:
+            valid = last.keypoint_valid
+            p_WK[valid] = last.X_WC.multiply(last.p_CK[valid].T).T
+        output.SetFromVector(p_WK.ravel())
+
+    def _scale(self, gate, t):
+        P = gate.params
+        overdue = self._time_since_valid(gate, t) - P.lost_timeout_s
+        return float(np.clip(1.0 - overdue / P.ramp_s, 0.0, 1.0))
+
+    def _calc_scale(self, context, output):
+        output.SetAtIndex(0, self._scale(self.gate(context), context.get_time()))
+
+    def _calc_status(self, context, output):
+        gate = self.gate(context)
+        t = context.get_time()
+        since = self._time_since_valid(gate, t)
+        accepted = sum(n for reason, n in gate.counts.items() if reason.name == "ACCEPTED")
+        rejected = sum(gate.counts.values()) - accepted
+        lost = since > gate.params.lost_timeout_s
+        output.SetFromVector([float(lost), since, accepted, rejected])
+
+
+def corrupt_frame(frame, kind, *, previous=None):
+    """The ``frame`` as a fault of ``kind`` (see ``scenario.PerceptionFault``) delivers it.
+
+    ``previous`` is a frame delivered before the fault, replayed by "stale". Returns None for
+    "blackout" (nothing delivered).
+    """
+    if kind == "blackout" or frame is None:
+        return None
+    n = len(frame.p_CK)
+    if kind == "nan":
+        p_CK = frame.p_CK.copy()
+        p_CK[frame.keypoint_valid] = np.nan
+        X_CT = RigidTransform(np.full((3, 4), np.nan)) if frame.X_CT is not None else None
+        return dataclasses.replace(frame, p_CK=p_CK, X_CT=X_CT)
+    if kind == "too_few":
+        valid = np.zeros(n, dtype=bool)
+        valid[np.flatnonzero(frame.keypoint_valid)[:2]] = True
+        return dataclasses.replace(frame, keypoint_valid=valid)
+    if kind == "collinear":
+        p_CK = np.column_stack(
+            [np.linspace(-0.03, 0.03, n), np.zeros(n), np.full(n, 0.3)]
+        )
+        return dataclasses.replace(frame, p_CK=p_CK, keypoint_valid=np.ones(n, dtype=bool))
+    if kind == "jump":
+        offset = np.array([0.0, 0.0, 0.5])
+        X_CT = frame.X_CT
+        if X_CT is not None:
+            X_CT = RigidTransform(X_CT.rotation(), X_CT.translation() + offset)
+        return dataclasses.replace(frame, p_CK=frame.p_CK + offset, X_CT=X_CT)
+    if kind == "stale":
+        if previous is None:
+            return None
+        # The same old measurement, relabelled as a new delivery.
+        return dataclasses.replace(previous, index=frame.index, t_delivery=frame.t_delivery)
+    raise ValueError(f"corrupt_frame: unknown fault kind {kind!r}")
+
+
+class FrameFaultInjector(LeafSystem):
+    """Corrupts the delivered frames inside fault windows, for testing the safeguards.
+
+    .. pydrake_system::
+
+        name: FrameFaultInjector
+        input_ports:
+        - frame
+        output_ports:
+        - frame
+
+    ``faults`` are ``scenario.PerceptionFault`` windows [t_start, t_end): a frame delivered
+    inside one reaches the output as ``corrupt_frame`` makes it; outside, unchanged.
+    """
+
+    def __init__(self, *, faults):
+        super().__init__()
+        self._faults = tuple(faults)
+        self._input = self.DeclareAbstractInputPort("frame", Value[object](None))
+        self.DeclareAbstractOutputPort("frame", lambda: Value[object](None), self._calc)
+        # The last frame delivered before each fault, for "stale" replays.
+        self._before = {}
+
+    def _calc(self, context, output):
+        frame = self._input.Eval(context)
+        t = context.get_time()
+        for i, fault in enumerate(self._faults):
+            if fault.t_start <= t < fault.t_end:
+                output.set_value(corrupt_frame(frame, fault.kind, previous=self._before.get(i)))
+                return
+            if t < fault.t_start and frame is not None:
+                self._before[i] = frame
+        output.set_value(frame)
