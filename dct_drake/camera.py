@@ -191,6 +191,11 @@ class Frame:
     def num_valid(self) -> int:
         return int(np.count_nonzero(self.keypoint_valid))
 
+    def __deepcopy__(self, memo):
+        # A frame is never modified once made (faults make new ones), so copies of a Drake
+        # state that holds frames may share them: Drake copies abstract state every update.
+        return self
+
 
 class FrameScheduler:
     """Frame timing: capture at ``t = k / frame_rate_hz``, delivery at capture + latency.

@@ -123,6 +123,14 @@ class MeasurementGate:
         """The held (last accepted) measurement, or None."""
         return self._last
 
+    def __deepcopy__(self, memo):
+        # Drake copies abstract state at every update. Accepted measurements are replaced,
+        # never modified, so a copy may share them; only the counts are per copy.
+        copy = object.__new__(type(self))
+        copy.__dict__.update(self.__dict__)
+        copy.counts = dict(self.counts)
+        return copy
+
     def update_frame(self, t: float, frame) -> GateDecision:
         """Checks a camera Frame (see dct_drake.camera) at current time t [s]."""
         return self.update(t, t_measured=frame.t_capture, p_CK=frame.p_CK,

@@ -5,17 +5,11 @@ import dataclasses
 from pydrake.systems.framework import DiagramBuilder
 
 from dct_drake.demos import load_demonstration
+from dct_drake.methods.common import add_diff_ik, camera_in_gripper, export_diff_ik
 from dct_drake.primitive import DctParams, DctPrimitive
-from dct_drake.models import CAMERA_COLOR_FRAME
 from dct_drake.systems.control_laws import KeypointVelocityController, PoseVelocityController
 from dct_drake.systems.dct import ConstraintPointSelectorSystem, DctGenerator
-from dct_drake.systems.diff_ik import DifferentialIkCommander
 from dct_drake.target_motion import box_corners
-
-
-MAX_JOINT_ACCELERATION = 8.0
-"""Joint acceleration bound of the differential IK (rad/s^2): the cap is reached in 0.13 s,
-which keeps the PD-tracked arm's speed within a few percent of the commanded one."""
 
 
 def dct_params(config, **overrides):
@@ -33,38 +27,6 @@ def fit_scenario_primitive(scenario, **overrides):
     """Fits the scenario's demonstration with the scenario's DCT parameters."""
     demo = load_demonstration(scenario.demonstration_path)
     return DctPrimitive.fit(demo.coordinates, demo.dt, dct_params(scenario.dct, **overrides))
-
-
-def add_diff_ik(builder, inputs):
-    """Adds the shared differential-IK commander; every method ends in it."""
-    scenario = inputs.scenario
-    return builder.AddNamedSystem(
-        "diff_ik",
-        DifferentialIkCommander(
-            plant=inputs.plant,
-            frame_E=inputs.frame_E,
-            model_instance=inputs.model_instance,
-            period_s=1.0 / scenario.control_rate_hz,
-            max_joint_speed=scenario.robot.max_joint_speed,
-            nominal_q=scenario.robot.initial_q,
-            max_joint_acceleration=MAX_JOINT_ACCELERATION,
-        ),
-    )
-
-
-def export_diff_ik(builder, diff_ik):
-    """Exports the commander's ports that every method shares."""
-    builder.ExportInput(diff_ik.GetInputPort("robot_state"), "robot_state")
-    builder.ExportInput(diff_ik.GetInputPort("velocity_scale"), "velocity_scale")
-    builder.ExportOutput(diff_ik.GetOutputPort("desired_state"), "desired_state")
-    builder.ExportOutput(diff_ik.GetOutputPort("commanded_velocity"), "commanded_velocity")
-
-
-def camera_in_gripper(inputs):
-    """X_EC: the wrist camera's pose in the controlled gripper frame E (fixed)."""
-    plant = inputs.plant
-    camera = plant.GetFrameByName(CAMERA_COLOR_FRAME, inputs.model_instance)
-    return plant.CalcRelativeTransform(plant.CreateDefaultContext(), inputs.frame_E, camera)
 
 
 def _make(inputs, primitive, *, eta, law="pose"):

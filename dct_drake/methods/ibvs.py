@@ -26,7 +26,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import PassThrough
 
 from dct_drake.camera import CameraIntrinsics
-from dct_drake.methods.dct import add_diff_ik, camera_in_gripper, export_diff_ik
+from dct_drake.methods.common import add_diff_ik, camera_in_gripper, export_diff_ik
 from dct_drake.systems.baselines import IbvsController
 from dct_drake.target_motion import box_corners
 

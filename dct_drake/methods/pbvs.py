@@ -22,7 +22,7 @@ trial:
 
 from pydrake.systems.framework import DiagramBuilder
 
-from dct_drake.methods.dct import add_diff_ik, export_diff_ik
+from dct_drake.methods.common import add_diff_ik, export_diff_ik
 from dct_drake.systems.baselines import GoalVelocityEstimator, PbvsController
 
 GAIN = 4.0

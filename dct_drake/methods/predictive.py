@@ -23,7 +23,7 @@ A solve takes about 0.6 ms (median) on this machine.
 
 from pydrake.systems.framework import DiagramBuilder
 
-from dct_drake.methods.dct import add_diff_ik, export_diff_ik
+from dct_drake.methods.common import add_diff_ik, export_diff_ik
 from dct_drake.systems.baselines import GoalVelocityEstimator, HorizonQp, PredictiveController
 
 NUM_STEPS = 10

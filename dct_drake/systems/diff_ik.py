@@ -9,10 +9,31 @@ from pydrake.multibody.inverse_kinematics import (
 )
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
+from pydrake.systems.primitives import LinearSystem
+
+
+def make_joint_interpolator(*, initial_q, time_step):
+    """``[q_d, v_d]`` from the commanded joint velocities, integrated at the plant's step.
+
+    A discrete ``LinearSystem`` (C++, so the plant's 1 kHz sampling calls no Python):
+    ``q_d[n+1] = q_d[n] + h v``, output ``[q_d; v]``, starting at ``initial_q``. Between two
+    control ticks q_d therefore ramps with the commanded velocity instead of stepping.
+    """
+    nq = len(initial_q)
+    eye, zero = np.eye(nq), np.zeros((nq, nq))
+    interpolator = LinearSystem(
+        A=eye,
+        B=time_step * eye,
+        C=np.vstack([eye, zero]),
+        D=np.vstack([zero, eye]),
+        time_period=time_step,
+    )
+    interpolator.configure_default_state(np.asarray(initial_q, dtype=float))
+    return interpolator
 
 
 class DifferentialIkCommander(LeafSystem):
-    """Drake's differential IK at the control rate, integrated into a desired joint state.
+    """Drake's differential IK at the control rate: capped joint velocities for a twist.
 
     .. pydrake_system::
 
@@ -22,17 +43,16 @@ class DifferentialIkCommander(LeafSystem):
         - robot_state
         - velocity_scale (optional)
         output_ports:
-        - desired_state
         - commanded_velocity
 
     Every ``period_s`` it solves ``DoDifferentialInverseKinematics`` at the commanded
-    configuration q_k for joint velocities v_k within ``max_joint_speed`` (rad/s, every joint)
-    and the joint position limits, with the start posture as nominal. ``desired_state`` is
-    ``[q_k + v_k (t - t_k), v_k]``: q_d is interpolated between ticks rather than stepped, so
-    the PD-controlled arm can follow it at the capped speed. A failed or non-finite solution
-    commands zero velocity. When connected, ``velocity_scale`` (in [0, 1]) scales v_k: the
-    perception side ramps it to zero when the target is lost. ``robot_state`` (the measured arm state) seeds q_k at
-    initialization.
+    configuration q_k for joint velocities v_k within ``max_joint_speed`` (rad/s, every joint),
+    ``max_joint_acceleration`` (rad/s^2, optional) and the joint position limits, with
+    ``nominal_q`` as the posture of the null space, and holds v_k until the next tick
+    (``commanded_velocity``); q_k advances by v_k per tick, as the joint interpolator does. A
+    failed or non-finite solution commands zero velocity. When connected, ``velocity_scale``
+    (in [0, 1]) scales v_k: the perception side ramps it to zero when the target is lost.
+    ``robot_state`` (the measured arm state) seeds q_k at initialization.
     """
 
     def __init__(
@@ -50,13 +70,12 @@ class DifferentialIkCommander(LeafSystem):
         super().__init__()
         self._plant = plant
         self._frame_E = frame_E
-        self._instance = model_instance
-        self._period = period_s
         self._plant_context = plant.CreateDefaultContext()
         nq = plant.num_positions(model_instance)
         if plant.num_positions() != nq or plant.num_velocities() != nq:
             raise ValueError("DifferentialIkCommander expects a plant with only the arm's joints")
         self._nq = nq
+        self._period = period_s
         self._cap = float(max_joint_speed)
         self._lower = plant.GetPositionLowerLimits()
         self._upper = plant.GetPositionUpperLimits()
@@ -74,18 +93,16 @@ class DifferentialIkCommander(LeafSystem):
         self._V_port = self.DeclareVectorInputPort("V_WE_desired", 6)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
         self._scale_port = self.DeclareVectorInputPort("velocity_scale", 1)
-        # [q_k, v_k, t_k]
-        self._state_index = self.DeclareDiscreteState(2 * nq + 1)
+        self._q_index = self.DeclareDiscreteState(nq)
+        self._v_index = self.DeclareDiscreteState(nq)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("desired_state", 2 * nq, self._calc_desired_state)
-        self.DeclareVectorOutputPort("commanded_velocity", nq, self._calc_velocity)
+        self.DeclareStateOutputPort("commanded_velocity", self._v_index)
 
     def _initialize(self, context, discrete_state):
         q = self._state_port.Eval(context)[: self._nq]
-        discrete_state.set_value(
-            self._state_index, np.concatenate([q, np.zeros(self._nq), [context.get_time()]])
-        )
+        discrete_state.set_value(self._q_index, q)
+        discrete_state.set_value(self._v_index, np.zeros(self._nq))
 
     def _solve(self, q, v, V_WE):
         """Joint velocities for the twist V_WE at configuration q; zeros when there is none."""
@@ -111,25 +128,12 @@ class DifferentialIkCommander(LeafSystem):
         return np.clip(v_next, -self._cap, self._cap)
 
     def _update(self, context, discrete_state):
-        state = context.get_discrete_state(self._state_index).get_value()
-        nq = self._nq
-        q_k, v_k, t_k = state[:nq], state[nq : 2 * nq], state[-1]
-        t = context.get_time()
-        q = np.clip(q_k + v_k * (t - t_k), self._lower, self._upper)
-        v = self._solve(q, v_k, self._V_port.Eval(context))
+        q_prev = context.get_discrete_state(self._q_index).get_value()
+        v_prev = context.get_discrete_state(self._v_index).get_value()
+        q = np.clip(q_prev + self._period * v_prev, self._lower, self._upper)
+        v = self._solve(q, v_prev, self._V_port.Eval(context))
         if self._scale_port.HasValue(context):
             scale = float(self._scale_port.Eval(context)[0])
             v *= np.clip(scale, 0.0, 1.0) if np.isfinite(scale) else 0.0
-        discrete_state.set_value(self._state_index, np.concatenate([q, v, [t]]))
-
-    def _calc_desired_state(self, context, output):
-        # Evaluated at every plant step: keep it to a few vector operations.
-        state = context.get_discrete_state(self._state_index).get_value()
-        nq = self._nq
-        q_d = state[:nq] + state[nq : 2 * nq] * (context.get_time() - state[-1])
-        np.minimum(np.maximum(q_d, self._lower, out=q_d), self._upper, out=q_d)
-        output.SetFromVector(np.concatenate([q_d, state[nq : 2 * nq]]))
-
-    def _calc_velocity(self, context, output):
-        state = context.get_discrete_state(self._state_index).get_value()
-        output.SetFromVector(state[self._nq : 2 * self._nq])
+        discrete_state.set_value(self._q_index, q)
+        discrete_state.set_value(self._v_index, v)

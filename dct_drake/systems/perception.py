@@ -1,5 +1,6 @@
 """Perception in the loop: the simulated wrist camera and the gated target estimate."""
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -9,7 +10,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from dct_drake.camera import CameraIntrinsics, CameraNoise, SimulatedCamera
-from dct_drake.measurement import MeasurementGate, MeasurementGateParams
+from dct_drake.measurement import GateReason, MeasurementGate, MeasurementGateParams
 
 
 def make_camera(perception, *, seed):
@@ -147,7 +148,8 @@ class TargetEstimator(LeafSystem):
         self._X_WT_prior = X_WT_prior
         self._n = num_keypoints
         self._frame_port = self.DeclareAbstractInputPort("frame", Value[object](None))
-        self._gate_index = self.DeclareAbstractState(Value[object](None))
+        # (gate, start time, index of the last frame given to the gate)
+        self._state_index = self.DeclareAbstractState(Value[object](None))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._reset)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
         self.DeclareAbstractOutputPort(
@@ -159,26 +161,28 @@ class TargetEstimator(LeafSystem):
 
     def _reset(self, context, state):
         # The gate keeps its history across ticks: a fresh one per simulation.
-        gate = MeasurementGate(self._gate_params)
-        gate.start_time = context.get_time()
-        gate.last_frame_index = None
-        state.get_mutable_abstract_state(self._gate_index).set_value(gate)
+        value = (MeasurementGate(self._gate_params), context.get_time(), None)
+        state.get_mutable_abstract_state(self._state_index).set_value(value)
 
     def gate(self, context):
         """The ``MeasurementGate`` in ``context`` (its counts say what was rejected, why)."""
-        return context.get_abstract_state(self._gate_index).get_value()
+        return context.get_abstract_state(self._state_index).get_value()[0]
 
     def _update(self, context, state):
-        gate = state.get_mutable_abstract_state(self._gate_index).get_value()
+        gate, start_time, last_index = context.get_abstract_state(self._state_index).get_value()
         frame = self._frame_port.Eval(context)
-        if frame is not None and frame.index != gate.last_frame_index:
-            gate.last_frame_index = frame.index
+        if frame is not None and frame.index != last_index:
+            gate = copy.deepcopy(gate)
             gate.update_frame(context.get_time(), frame)
+            state.get_mutable_abstract_state(self._state_index).set_value(
+                (gate, start_time, frame.index)
+            )
 
-    def _time_since_valid(self, gate, t):
+    def _time_since_valid(self, context):
+        gate, start_time, _ = context.get_abstract_state(self._state_index).get_value()
         if gate.last is None:
-            return t - gate.start_time
-        return gate.time_since_valid(t)
+            return context.get_time() - start_time
+        return gate.time_since_valid(context.get_time())
 
     def _calc_pose(self, context, output):
         last = self.gate(context).last
@@ -195,21 +199,17 @@ class TargetEstimator(LeafSystem):
             p_WK[valid] = last.X_WC.multiply(last.p_CK[valid].T).T
         output.SetFromVector(p_WK.ravel())
 
-    def _scale(self, gate, t):
-        P = gate.params
-        overdue = self._time_since_valid(gate, t) - P.lost_timeout_s
-        return float(np.clip(1.0 - overdue / P.ramp_s, 0.0, 1.0))
-
     def _calc_scale(self, context, output):
-        output.SetAtIndex(0, self._scale(self.gate(context), context.get_time()))
+        params = self._gate_params
+        overdue = self._time_since_valid(context) - params.lost_timeout_s
+        output.SetAtIndex(0, float(np.clip(1.0 - overdue / params.ramp_s, 0.0, 1.0)))
 
     def _calc_status(self, context, output):
         gate = self.gate(context)
-        t = context.get_time()
-        since = self._time_since_valid(gate, t)
-        accepted = sum(n for reason, n in gate.counts.items() if reason.name == "ACCEPTED")
+        since = self._time_since_valid(context)
+        accepted = gate.counts[GateReason.ACCEPTED]
         rejected = sum(gate.counts.values()) - accepted
-        lost = since > gate.params.lost_timeout_s
+        lost = since > self._gate_params.lost_timeout_s
         output.SetFromVector([float(lost), since, accepted, rejected])
 
 

@@ -46,8 +46,6 @@ class TargetMotionSource(LeafSystem):
         """
         super().__init__()
         self._motion = motion
-        self._geometry_period = geometry_period_s
-        self._geometry_sample, self._geometry_X_WT = None, None
         self._num_keypoints = len(motion.keypoints_W(0.0))
         self._source_id = scene_graph.RegisterSource("target")
         self._frame_id = scene_graph.RegisterFrame(
@@ -70,9 +68,15 @@ class TargetMotionSource(LeafSystem):
         self.DeclareVectorOutputPort(
             "keypoints_W", 3 * self._num_keypoints, self._calc_keypoints
         )
-        self.DeclareAbstractOutputPort(
-            "geometry_pose", lambda: Value(FramePoseVector()), self._calc_geometry_pose
+        # SceneGraph pulls the geometry pose at every plant step: serve it from state (no
+        # Python call) and refresh that state every geometry period.
+        self._geometry_index = self.DeclareAbstractState(
+            Value(self._geometry_poses(0.0))
         )
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            geometry_period_s, 0.0, self._update_geometry_pose
+        )
+        self.DeclareStateOutputPort("geometry_pose", self._geometry_index)
 
     @property
     def source_id(self):
@@ -92,9 +96,12 @@ class TargetMotionSource(LeafSystem):
     def _calc_keypoints(self, context, output):
         output.SetFromVector(np.ravel(self._motion.keypoints_W(context.get_time())))
 
-    def _calc_geometry_pose(self, context, output):
-        sample = np.floor(context.get_time() / self._geometry_period + 1e-9)
-        if sample != self._geometry_sample:
-            self._geometry_sample = sample
-            self._geometry_X_WT = self._motion.pose(sample * self._geometry_period)
-        output.get_mutable_value().set_value(self._frame_id, self._geometry_X_WT)
+    def _geometry_poses(self, t):
+        poses = FramePoseVector()
+        poses.set_value(self._frame_id, self._motion.pose(t))
+        return poses
+
+    def _update_geometry_pose(self, context, state):
+        state.get_mutable_abstract_state(self._geometry_index).set_value(
+            self._geometry_poses(context.get_time())
+        )
