@@ -10,7 +10,9 @@ DEFAULT_SCENARIO = "mixed_disturbance.yaml"
 
 
 def _add_trial_arguments(parser):
-    parser.add_argument("--method", default="dct", help="controller to run (default: dct)")
+    parser.add_argument(
+        "--method", default=None, help="controller to run (default: the scenario's method)"
+    )
     parser.add_argument("--seed", type=int, default=None, help="trial seed (default: scenario's)")
     parser.add_argument("--out", type=Path, default=None, help="output folder")
     parser.add_argument(
@@ -24,7 +26,7 @@ def _run_trial(scenario_path, args):
     from dct_drake.methods import METHODS
     from dct_drake.scenario import ScenarioError, load_scenario
 
-    if args.method not in METHODS:
+    if args.method is not None and args.method not in METHODS:
         print(
             f"dct-drake: unknown method {args.method!r}; choose one of "
             f"{', '.join(sorted(METHODS))}",
@@ -36,6 +38,8 @@ def _run_trial(scenario_path, args):
     except (ScenarioError, FileNotFoundError) as error:
         print(f"dct-drake: {error}", file=sys.stderr)
         return 2
+    if args.method is None:
+        args.method = scenario.method
 
     from dct_drake.trial import simulate_trial, summary_line, write_trial_outputs
 

@@ -32,7 +32,7 @@ from dct_drake.systems.perception import (
 )
 from dct_drake.systems.sensing import CollisionMonitor, FramePoseSensor, PoseToVector
 from dct_drake.systems.target import TargetMotionSource
-from dct_drake.target_motion import TargetMotion
+from dct_drake.target_motion import randomized_motion
 
 PLANT_TIME_STEP_S = 1e-3
 """Discrete plant step (s)."""
@@ -124,7 +124,7 @@ def _add_perception(builder, scenario, plant, gen3, target, *, seed):
         "target_estimator",
         TargetEstimator(
             gate_params=make_gate_params(config),
-            X_WT_prior=scenario.target.initial_pose.GetDeterministicValue(),
+            X_WT_prior=target.motion.initial_pose,
             num_keypoints=len(p_TK),
             period_s=1.0 / scenario.control_rate_hz,
         ),
@@ -170,9 +170,7 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
     plant.SetDefaultPositions(gen3, np.asarray(scenario.robot.initial_q, dtype=float))
     frame_E = plant.GetFrameByName(models.GRASP_FRAME, gen3)
 
-    motion = TargetMotion(
-        scenario.target.initial_pose.GetDeterministicValue(), scenario.target.motion
-    )
+    motion = randomized_motion(scenario.target, seed)
     target = builder.AddNamedSystem(
         "target",
         TargetMotionSource(motion=motion, size=scenario.target.size, scene_graph=scene_graph),

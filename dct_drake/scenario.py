@@ -119,6 +119,24 @@ class RobotConfig:
 
 
 @dc.dataclass(kw_only=True)
+class MotionRandomization:
+    """Per-attempt variation of the scripted disturbance, drawn from the trial seed.
+
+    Each draw is uniform in [-value, +value]; all zeros (the default) replays the script as
+    written. The same seed gives the same variation for every method.
+    """
+
+    speed_scale: float = 0.0
+    """Relative change of every segment's speed, amplitude and step (e.g. 0.2 = +-20 %)."""
+    time_shift_s: float = 0.0
+    """Shift of every segment's timing (s); segments never start before 0."""
+    initial_offset_m: float = 0.0
+    """Offset of the initial target position along world x and y (m)."""
+    initial_yaw_deg: float = 0.0
+    """Change of the initial target yaw (deg)."""
+
+
+@dc.dataclass(kw_only=True)
 class TargetConfig:
     """The scripted target: a box that moves by superposed motion segments."""
 
@@ -129,6 +147,7 @@ class TargetConfig:
     size: np.ndarray = dc.field(default_factory=lambda: np.full(3, 0.06))
     """Box edge lengths along the target axes (m)."""
     motion: typing.List[MotionSegment] = dc.field(default_factory=list)
+    randomization: MotionRandomization = dc.field(default_factory=MotionRandomization)
 
 
 @dc.dataclass(kw_only=True)
@@ -251,6 +270,11 @@ class Scenario:
 
     name: str = ""
     description: str = ""
+    category: str = ""
+    """Which of the paper's conditions the scenario stands for (translation, rotation, mixed,
+    obstacle, perception); informational, used to group results."""
+    method: str = "dct"
+    """The method ``dct-drake run`` uses when no ``--method`` is given."""
     duration_s: float = 15.0
     """Simulated time (s)."""
     control_rate_hz: float = 100.0
@@ -444,6 +468,10 @@ class _Validator:
     def check(self, s: Scenario):
         if not s.name:
             self._fail("name", "must not be empty")
+        from dct_drake.methods import METHODS
+
+        if s.method not in METHODS:
+            self._fail("method", f"({s.method!r}) must be one of {sorted(METHODS)}")
         self._positive("duration_s", s.duration_s)
         self._positive("control_rate_hz", s.control_rate_hz)
         if s.seed < 0:
@@ -456,6 +484,11 @@ class _Validator:
         self._box_size("target.size", s.target.size)
         for i, segment in enumerate(s.target.motion):
             self._segment(f"target.motion[{i}]", segment)
+        for f in dc.fields(MotionRandomization):
+            self._non_negative(f"target.randomization.{f.name}", getattr(s.target.randomization, f.name))
+        if s.target.randomization.speed_scale >= 1:
+            self._fail("target.randomization.speed_scale",
+                       f"({s.target.randomization.speed_scale}) must be below 1")
 
         self._transform("grasp_offset", s.grasp_offset, world_pose=False)
 

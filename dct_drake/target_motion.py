@@ -14,7 +14,12 @@ Consecutive segments may leave the motion non-differentiable (a velocity reversa
 the pose is still defined at every t, and ``velocity`` / ``angular_velocity`` report the
 one-sided value on the right, with windows half-open [t_start, t_end) and steps contributing
 no (impulsive) velocity.
+
+``randomized_motion`` varies the script per attempt (``TargetConfig.randomization``), from the
+trial seed, so that every method sees the same variation for the same attempt.
 """
+
+import dataclasses
 
 import numpy as np
 
@@ -186,3 +191,57 @@ class TargetMotion:
     def keypoints_W(self, t: float) -> np.ndarray:
         """The keypoints p_WK (n, 3) in world at time t, rigidly attached to T."""
         return self.pose(t).multiply(self._p_TK.T).T
+
+
+RANDOMIZATION_SPAWN_KEY = (0x7A76E7, 0)
+"""Spawn key of the target's random stream: two entries, so it never equals a camera
+frame's one-entry key (``dct_drake.camera``) for the same seed."""
+
+
+def randomized_motion(target: TargetConfig, seed: int) -> TargetMotion:
+    """The target's motion for one attempt: ``target.randomization`` drawn from ``seed``.
+
+    With zero randomization this is ``TargetMotion.from_config(target)`` exactly.
+    """
+    r = target.randomization
+    rng = np.random.default_rng(
+        np.random.SeedSequence(entropy=int(seed), spawn_key=RANDOMIZATION_SPAWN_KEY)
+    )
+    # A fixed draw layout, so each quantity depends only on the seed.
+    scale = 1.0 + r.speed_scale * rng.uniform(-1.0, 1.0)
+    shift = r.time_shift_s * rng.uniform(-1.0, 1.0)
+    offset = r.initial_offset_m * rng.uniform(-1.0, 1.0, 2)
+    yaw = np.deg2rad(r.initial_yaw_deg) * rng.uniform(-1.0, 1.0)
+    X_WT0 = target.initial_pose.GetDeterministicValue()
+    X_WT0 = RigidTransform(
+        RotationMatrix.MakeZRotation(yaw) @ X_WT0.rotation(),
+        X_WT0.translation() + np.array([offset[0], offset[1], 0.0]),
+    )
+    segments = [_scaled_segment(s, scale, shift) for s in target.motion]
+    return TargetMotion(X_WT0, segments, size=target.size)
+
+
+def _scaled_segment(segment, scale, shift):
+    if isinstance(segment, Step):
+        return dataclasses.replace(
+            segment,
+            t=max(0.0, segment.t + shift),
+            translation=scale * np.asarray(segment.translation),
+            rotation_deg=scale * np.asarray(segment.rotation_deg),
+        )
+    t_start = max(0.0, segment.t_start + shift)
+    t_end = max(t_start, segment.t_end + shift)
+    if isinstance(segment, Translate):
+        return dataclasses.replace(
+            segment, t_start=t_start, t_end=t_end, velocity=scale * np.asarray(segment.velocity)
+        )
+    if isinstance(segment, Rotate):
+        return dataclasses.replace(
+            segment,
+            t_start=t_start,
+            t_end=t_end,
+            angular_velocity_deg=scale * np.asarray(segment.angular_velocity_deg),
+        )
+    return dataclasses.replace(
+        segment, t_start=t_start, t_end=t_end, amplitude=scale * np.asarray(segment.amplitude)
+    )

@@ -11,7 +11,6 @@ from pydrake.systems.analysis import Simulator
 
 from dct_drake.diagram import build_tracking_diagram
 from dct_drake.metrics import TrialLog, compute_metrics
-from dct_drake.scenario import disturbance_end_s
 from dct_drake.systems.sensing import vector_to_poses
 
 
@@ -80,7 +79,7 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
         log,
         position_tolerance_m=scenario.success.position_tolerance_m,
         orientation_tolerance=scenario.success.orientation_tolerance,
-        disturbance_end_s=disturbance_end_s(scenario),
+        disturbance_end_s=tracking.target.motion.last_disturbance_time,
         scenario=scenario.name,
         method=method,
         seed=seed,

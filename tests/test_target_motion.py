@@ -207,3 +207,38 @@ def test_from_config():
 def test_unsupported_segment():
     with pytest.raises(TypeError, match="unsupported motion segment"):
         TargetMotion(X_WT0, [{"t": 1.0}])
+
+
+def test_randomized_motion_replays_per_seed_and_stays_within_its_bounds():
+    import dataclasses
+
+    from dct_drake.models import scenarios_dir
+    from dct_drake.scenario import MotionRandomization, load_scenario
+    from dct_drake.target_motion import randomized_motion
+
+    target = load_scenario(scenarios_dir() / "mixed_disturbance.yaml").target
+    times = np.linspace(0.0, 8.0, 81)
+    plain = TargetMotion.from_config(target)
+    # No randomization: exactly the script.
+    np.testing.assert_array_equal(randomized_motion(target, 3).positions(times),
+                                  plain.positions(times))
+    varied = dataclasses.replace(
+        target,
+        randomization=MotionRandomization(
+            speed_scale=0.2, time_shift_s=0.3, initial_offset_m=0.01, initial_yaw_deg=10.0
+        ),
+    )
+    a, b, c = (randomized_motion(varied, seed) for seed in (3, 3, 4))
+    np.testing.assert_array_equal(a.positions(times), b.positions(times))
+    assert np.abs(a.positions(times) - c.positions(times)).max() > 1e-4
+    for seed in range(20):
+        m = randomized_motion(varied, seed)
+        p0 = m.initial_pose.translation()
+        start = target.initial_pose.GetDeterministicValue().translation()
+        assert np.all(np.abs(p0 - start)[:2] <= 0.01 + 1e-12) and p0[2] == start[2]
+        # Timing shifts by at most 0.3 s; the disturbance still ends.
+        assert abs(m.last_disturbance_time - plain.last_disturbance_time) <= 0.3 + 1e-12
+        # The net drift scales by at most 20 %.
+        drift = m.position(20.0) - p0
+        drift_plain = plain.position(20.0) - plain.initial_pose.translation()
+        assert np.linalg.norm(drift) <= 1.2 * np.linalg.norm(drift_plain) + 1e-12
