@@ -202,6 +202,7 @@ class DctPrimitive:
         """(N,) basis widths sigma_i in phase."""
         self._neg_half_inv_var = -0.5 / self.widths**2
         self._maps = {}
+        self._steps = {}
 
     @property
     def num_dims(self):
@@ -472,6 +473,33 @@ class DctPrimitive:
             X[j + 1], V[j + 1] = x, v
             u_j = u_next
         return (X, V) if return_velocity else X
+
+    def step(self, x, v, j, goal, start, eta=None):
+        """One sample of the discrete scheme from sample ``j``: ``(x, v)`` -> ``(x', v')``.
+
+        For online use, where the goal of the next sample is not known yet: ``goal`` (D,) is
+        held over the step (in the spring and in the forcing's amplitude), ``start`` is x0.
+        ``integrate`` with a constant goal takes the same steps.
+        """
+        eta = self._check_eta(eta)
+        Phi, Gamma0, Gamma1 = self._step_matrices(eta)
+        d = self._vector("goal", goal)
+        x0 = self._vector("start", start)
+        spring = self.params.k / self.params.m
+        s_j = math.exp(-self.gamma * j * self.dt / eta)
+        s_next = math.exp(-self.gamma * (j + 1) * self.dt / eta)
+        u_j = spring * d + self.forcing(s_j, d, x0)
+        u_next = spring * d + self.forcing(s_next, d, x0)
+        return (
+            Phi[0, 0] * x + Phi[0, 1] * v + Gamma0[0] * u_j + Gamma1[0] * u_next,
+            Phi[1, 0] * x + Phi[1, 1] * v + Gamma0[1] * u_j + Gamma1[1] * u_next,
+        )
+
+    def _step_matrices(self, eta):
+        matrices = self._steps.get(eta)
+        if matrices is None:
+            matrices = self._steps[eta] = _first_order_hold(self.params, eta, self.dt)
+        return matrices
 
 
 __all__ = ["DctParams", "DctPrimitive", "dct_acceleration"]

@@ -104,3 +104,15 @@ def test_trial_outputs_are_written(mixed, tmp_path):
     assert log["X_WE"].shape == (len(log["t"]), 12)
     for name in ("tracking_error.png", "paths.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("method", ["dmp-goal-switch", "dct-classic-forcing", "dct-no-timescale"])
+def test_ablations_converge_on_a_static_target(method):
+    scenario = load_scenario(
+        scenarios_dir() / "mixed_disturbance.yaml",
+        overrides="{duration_s: 8.0, target: {motion: []}}",
+    )
+    m = simulate_trial(scenario, method).metrics
+    assert m.success
+    assert m.position_error_mm < 5.0
+    assert m.max_joint_speed_rad_s <= CAP + 1e-6

@@ -278,3 +278,17 @@ def test_fit_and_rollout_reject_bad_input():
         primitive.rollout(demo[0], demo[-1, :2])
     with pytest.raises(ValueError, match="eta"):
         primitive.rollout(demo[0], demo[-1], -1.0)
+
+
+def test_online_step_equals_integrate_with_a_constant_goal():
+    t = np.arange(0.0, 2.0 + 1e-9, 0.01)
+    tau = t / t[-1]
+    demo = np.column_stack([0.3 * (10 * tau**3 - 15 * tau**4 + 6 * tau**5), 0.1 * np.sin(np.pi * tau)])
+    primitive = DctPrimitive.fit(demo, 0.01)
+    start, goal = np.array([0.05, -0.02]), np.array([0.4, 0.1])
+    reference = primitive.integrate(np.tile(goal, (120, 1)), start, return_velocity=True)
+    x, v = start.copy(), np.zeros(2)
+    for j in range(119):
+        x, v = primitive.step(x, v, j, goal, start)
+    np.testing.assert_allclose(x, reference[0][-1], atol=1e-12)
+    np.testing.assert_allclose(v, reference[1][-1], atol=1e-12)

@@ -38,6 +38,7 @@ METHODS = {
     "dct-keypoint": _dct.make_dct_keypoint_controller,
     "dct-classic-forcing": _dct.make_dct_classic_forcing_controller,
     "dct-no-timescale": _dct.make_dct_no_timescale_controller,
+    "dmp-goal-switch": _dct.make_dmp_goal_switch_controller,
     "pbvs": _pbvs.make_pbvs_controller,
     "pbvs-ff": _pbvs.make_pbvs_ff_controller,
     "ibvs": _ibvs.make_ibvs_controller,

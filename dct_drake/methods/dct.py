@@ -8,7 +8,11 @@ from dct_drake.demos import load_demonstration
 from dct_drake.methods.common import add_diff_ik, camera_in_gripper, export_diff_ik
 from dct_drake.primitive import DctParams, DctPrimitive
 from dct_drake.systems.control_laws import KeypointVelocityController, PoseVelocityController
-from dct_drake.systems.dct import ConstraintPointSelectorSystem, DctGenerator
+from dct_drake.systems.dct import (
+    ConstraintPointSelectorSystem,
+    DctGenerator,
+    GoalSwitchingDmp,
+)
 from dct_drake.target_motion import box_corners
 
 
@@ -87,3 +91,28 @@ def make_dct_classic_forcing_controller(inputs):
 def make_dct_no_timescale_controller(inputs):
     """Ablation: the rollout keeps the demonstration's own timing (eta = 1)."""
     return _make(inputs, fit_scenario_primitive(inputs.scenario, eta=1.0), eta=1.0)
+
+
+def make_dmp_goal_switch_controller(inputs):
+    """Ablation: the classic DMP (multiplicative forcing) integrated online with the goal
+    switched every tick; no generalized trajectory, no constraint-point selection."""
+    scenario = inputs.scenario
+    period = 1.0 / scenario.control_rate_hz
+    primitive = fit_scenario_primitive(scenario, forcing="classic")
+    builder = DiagramBuilder()
+    dmp = builder.AddNamedSystem(
+        "goal_switching_dmp",
+        GoalSwitchingDmp(primitive=primitive, period_s=period, eta=scenario.dct.eta),
+    )
+    law = builder.AddNamedSystem("pose_velocity_controller", PoseVelocityController(dt=period))
+    diff_ik = add_diff_ik(builder, inputs)
+    builder.Connect(dmp.GetOutputPort("X_WNext"), law.GetInputPort("X_WE_desired"))
+    builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
+    builder.ExportInput(dmp.GetInputPort("X_WGoal"), "X_WGoal")
+    builder.ExportInput(dmp.GetInputPort("X_WE"), "X_WE")
+    builder.ConnectInput("X_WE", law.GetInputPort("X_WE"))
+    export_diff_ik(builder, diff_ik)
+    builder.ExportOutput(dmp.GetOutputPort("control_point"), "control_point")
+    diagram = builder.Build()
+    diagram.set_name("dmp_goal_switch_controller")
+    return diagram

@@ -6,6 +6,7 @@ from pydrake.common.value import Value
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from dct_drake.poses import coordinates_to_pose, pose_to_coordinates
 from dct_drake.selector import select_control_point
 from dct_drake.trajectory import GeneralizedTrajectory, roll_generalized_trajectory
 
@@ -136,4 +137,77 @@ class ConstraintPointSelectorSystem(LeafSystem):
 
 
 
-__all__ = ["ConstraintPointSelectorSystem", "DctGenerator", "GeneralizedTrajectory"]
+
+
+class GoalSwitchingDmp(LeafSystem):
+    """Ablation: the movement primitive integrated online, its goal switched every tick.
+
+    .. pydrake_system::
+
+        name: GoalSwitchingDmp
+        input_ports:
+        - X_WGoal
+        - X_WE
+        output_ports:
+        - X_WNext
+        - control_point
+
+    No generalized trajectory and no constraint point: each tick the primitive's own state
+    (x, x') takes one sample step (``DctPrimitive.step``) toward the goal of that tick, and
+    the new x is the next pose. The start pose is latched from ``X_WE`` at initialization, as
+    for ``DctGenerator``. ``control_point`` is ``[j, x (6)]``.
+    """
+
+    def __init__(self, *, primitive, period_s, eta=None, kind="rotation_vector"):
+        super().__init__()
+        self._primitive = primitive
+        self._eta = eta
+        self._kind = kind
+        nd = primitive.num_dims
+        self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
+        self._pose_port = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
+        self._start_index = self.DeclareAbstractState(Value(RigidTransform()))
+        # [j, x, x'] with j = -1 before the first tick.
+        self._state_index = self.DeclareDiscreteState(
+            np.concatenate([[-1.0], np.zeros(2 * nd)])
+        )
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._latch_start)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._commit)
+        self.DeclareAbstractOutputPort(
+            "X_WNext", lambda: Value(RigidTransform()), self._calc_pose
+        )
+        self.DeclareVectorOutputPort("control_point", 1 + nd, self._calc_control_point)
+
+    def _latch_start(self, context, state):
+        state.get_mutable_abstract_state(self._start_index).set_value(
+            self._pose_port.Eval(context)
+        )
+
+    def _next(self, context):
+        """(j, x, x') after this tick's step, from the committed state."""
+        X_WStart = context.get_abstract_state(self._start_index).get_value()
+        R_ref = X_WStart.rotation().matrix()
+        start = pose_to_coordinates(X_WStart, R_ref=R_ref, kind=self._kind)
+        state = context.get_discrete_state(self._state_index).get_value()
+        nd = self._primitive.num_dims
+        j, x, v = int(state[0]), state[1 : 1 + nd], state[1 + nd :]
+        if j < 0:
+            return 0, start, np.zeros(nd)
+        goal = pose_to_coordinates(self._goal_port.Eval(context), R_ref=R_ref, kind=self._kind)
+        x, v = self._primitive.step(x, v, j, goal, start, eta=self._eta)
+        return j + 1, x, v
+
+    def _commit(self, context, discrete_state):
+        j, x, v = self._next(context)
+        discrete_state.set_value(self._state_index, np.concatenate([[j], x, v]))
+
+    def _calc_pose(self, context, output):
+        _, x, _ = self._next(context)
+        X_WStart = context.get_abstract_state(self._start_index).get_value()
+        output.set_value(
+            coordinates_to_pose(x, R_ref=X_WStart.rotation().matrix(), kind=self._kind)
+        )
+
+    def _calc_control_point(self, context, output):
+        state = context.get_discrete_state(self._state_index).get_value()
+        output.SetFromVector(state[: 1 + self._primitive.num_dims])
