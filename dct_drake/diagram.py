@@ -30,7 +30,7 @@ from dct_drake.systems.perception import (
     make_camera,
     make_gate_params,
 )
-from dct_drake.systems.sensing import CollisionMonitor, FramePoseSensor, PoseToVector
+from dct_drake.systems.sensing import CollisionMonitor, FramePoseSensor
 from dct_drake.systems.target import TargetMotionSource
 from dct_drake.target_motion import randomized_motion
 
@@ -88,6 +88,7 @@ def _collision_ids(plant, scene_graph, model_instance):
 @dataclass
 class _PerceptionPorts:
     X_WGoal: object
+    X_WGoal_vector: object
     keypoints_W: object
     velocity_scale: object = None
     status: object = None
@@ -105,7 +106,9 @@ def _add_perception(builder, scenario, plant, gen3, target, *, seed):
         goal = builder.AddNamedSystem("perceived_goal", GraspGoal(X_TG=X_TG))
         builder.Connect(target.GetOutputPort("X_WT"), goal.get_input_port())
         return _PerceptionPorts(
-            X_WGoal=goal.get_output_port(), keypoints_W=target.GetOutputPort("keypoints_W")
+            X_WGoal=goal.GetOutputPort("X_WGoal"),
+            X_WGoal_vector=goal.GetOutputPort("X_WGoal_vector"),
+            keypoints_W=target.GetOutputPort("keypoints_W"),
         )
     p_TK = target.motion.p_TK
     camera = builder.AddNamedSystem(
@@ -140,7 +143,8 @@ def _add_perception(builder, scenario, plant, gen3, target, *, seed):
     goal = builder.AddNamedSystem("perceived_goal", GraspGoal(X_TG=X_TG))
     builder.Connect(estimator.GetOutputPort("X_WT"), goal.get_input_port())
     return _PerceptionPorts(
-        X_WGoal=goal.get_output_port(),
+        X_WGoal=goal.GetOutputPort("X_WGoal"),
+        X_WGoal_vector=goal.GetOutputPort("X_WGoal_vector"),
         keypoints_W=estimator.GetOutputPort("keypoints_W"),
         velocity_scale=estimator.GetOutputPort("velocity_scale"),
         status=estimator.GetOutputPort("status"),
@@ -233,20 +237,16 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
     builder.Connect(scene_graph.get_query_output_port(), collisions.get_input_port())
 
     period = 1.0 / scenario.control_rate_hz
-    goal_vector = builder.AddNamedSystem("goal_vector", PoseToVector())
-    builder.Connect(goal.get_output_port(), goal_vector.get_input_port())
     log_ports = {
         "X_WE": gripper.GetOutputPort("X_WF_vector"),
-        "X_WGoal": goal_vector.get_output_port(),
+        "X_WGoal": goal.GetOutputPort("X_WGoal_vector"),
         "robot_state": robot_state,
         "commanded_velocity": controller.GetOutputPort("commanded_velocity"),
         "penetration": collisions.get_output_port(),
     }
     if perception.status is not None:
         log_ports["perception_status"] = perception.status
-        perceived_vector = builder.AddNamedSystem("perceived_goal_vector", PoseToVector())
-        builder.Connect(perception.X_WGoal, perceived_vector.get_input_port())
-        log_ports["X_WGoal_perceived"] = perceived_vector.get_output_port()
+        log_ports["X_WGoal_perceived"] = perception.X_WGoal_vector
     if controller.HasOutputPort("control_point"):
         log_ports["control_point"] = controller.GetOutputPort("control_point")
     loggers = {}
@@ -261,7 +261,7 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
         )
 
     builder.ExportOutput(target.GetOutputPort("X_WT"), "target.X_WT")
-    builder.ExportOutput(goal.get_output_port(), "target.X_WGoal")
+    builder.ExportOutput(goal.GetOutputPort("X_WGoal"), "target.X_WGoal")
     builder.ExportOutput(robot_state, "gen3.state_estimated")
     builder.ExportOutput(gripper.GetOutputPort("X_WF"), "gen3.X_WE")
     builder.ExportOutput(controller.GetOutputPort("desired_state"), "gen3.desired_state")

@@ -105,25 +105,3 @@ class CollisionMonitor(LeafSystem):
                 query.ComputeSignedDistancePairClosestPoints(watched, self._target).distance,
             )
         output.SetFromVector([depth, distance])
-
-
-class PoseToVector(LeafSystem):
-    """An abstract RigidTransform as 12 numbers (see ``pose_to_vector``), for loggers.
-
-    .. pydrake_system::
-
-        name: PoseToVector
-        input_ports:
-        - X
-        output_ports:
-        - vector
-    """
-
-    def __init__(self):
-        super().__init__()
-        self._pose = self.DeclareAbstractInputPort("X", Value(RigidTransform()))
-        self.DeclareVectorOutputPort(
-            "vector", 12, lambda context, out: out.SetFromVector(
-                pose_to_vector(self._pose.Eval(context))
-            )
-        )
