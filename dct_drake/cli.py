@@ -1,4 +1,4 @@
-"""Command-line front end: ``dct-drake run | demo | verify``."""
+"""Command-line front end: ``dct-drake run | demo | bench | verify``."""
 
 import argparse
 from pathlib import Path
@@ -101,6 +101,14 @@ def _make_parser():
     demo.add_argument("--html", type=Path, default=None, help="write a Meshcat replay here")
     demo.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     demo.set_defaults(func=_cmd_demo)
+
+    from dct_drake.bench import add_bench_arguments, bench_main
+
+    bench = commands.add_parser(
+        "bench", help="methods x scenarios x attempts: results.csv, table.md, figures"
+    )
+    add_bench_arguments(bench)
+    bench.set_defaults(func=bench_main)
 
     from dct_drake.analysis import add_verify_arguments
 
