@@ -32,19 +32,20 @@ def _read_csv(path):
 
 
 def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
+    """The CI bench: 2 scenarios x every method x 1 attempt (1 s each)."""
     suite = _write_suite(
         tmp_path,
         [(SCENARIOS / "translation.yaml", "translation"),
          (SCENARIOS / "mixed_disturbance.yaml", "mixed")],
     )
     out = tmp_path / "out"
-    methods = ["dct", "ibvs", "pbvs"]
-    argv = ["--suite", str(suite), "--methods", ",".join(methods), "--attempts", "1",
+    methods = list(METHODS)
+    argv = ["--suite", str(suite), "--methods", "all", "--attempts", "1",
             "--workers", "2", "--out", str(out), "--duration", "1.0"]
     assert bench.bench_main(_parse(argv)) == 0
     printed = capsys.readouterr()
     assert "| Method | Cat. | Att. | Scen. |" in printed.out
-    assert "[6/6]" in printed.err
+    assert f"[{2 * len(methods)}/{2 * len(methods)}]" in printed.err
 
     for name in ("results.csv", "table.md", "error_vs_time.png", "paths_3d.png",
                  "success_by_category.png"):
@@ -79,7 +80,8 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
                                 duration_s=1.0),
         methods, attempts=1, workers=2, out_dir=out, duration_s=1.0,
     )
-    assert (again.ran, again.skipped, again.total) == (0, 6, 6)
+    n = 2 * len(methods)
+    assert (again.ran, again.skipped, again.total) == (0, n, n)
     assert _read_csv(out / "results.csv")[1] == rows
 
 
