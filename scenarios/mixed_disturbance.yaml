@@ -4,7 +4,9 @@
 name: mixed_disturbance
 description: >-
   Sideways drift, a 36 deg yaw, a 2 cm sine in x and a -3 cm step in y, all within 5 s.
-duration_s: 15.0
+category: mixed
+method: dct
+duration_s: 12.0
 control_rate_hz: 100.0
 seed: 0
 robot:
@@ -21,6 +23,12 @@ target:
     - !Sine {t_start: 0.0, t_end: 5.0, amplitude: [0.02, 0.0, 0.0], frequency_hz: 0.5}  # m
     - !Step {t: 3.0, translation: [0.0, -0.03, 0.0]}  # m
 # Grasp frame in the target frame: 10 cm above the box centre, gripper z pointing down.
+  # No time shift: the disturbance ends where the description says.
+  randomization:  # drawn per attempt from the trial seed, uniform in +-value
+    speed_scale: 0.15  # relative, every segment's speed, amplitude and step
+    time_shift_s: 0.0  # s
+    initial_offset_m: 0.01  # m, start position in x and y
+    initial_yaw_deg: 5.0  # deg
 grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
 demonstration: demos/approach.csv  # relative to this file
 obstacles: []

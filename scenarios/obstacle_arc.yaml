@@ -3,8 +3,8 @@
 # Frames (see dct_drake/scenario.py): world = robot base, +z up, table top at z = 0; the
 # target origin is the centre of the 6 cm box, so it rests on the table at z = 0.03.
 #
-# Geometry: the grasp frame starts at (0.40, 0, 0.30), tilted 48 deg forward so that the
-# wrist camera looks at the target (initial_q from an IK solve with a gaze constraint); the
+# Geometry: the grasp frame starts at (0.40, 0, 0.30), tilted 42 deg forward so that the
+# wrist camera looks at the target (initial_q from scripts/start_pose.py); the
 # grasp point is 10 cm above the box centre, (0.68, y, 0.13). The wall spans
 # x in [0.53, 0.56], y in [-0.20, 0.20], z in [0, 0.26]. The straight line from start to
 # grasp passes the wall at z ~ 0.21, below its top, so a direct approach runs into it; the
@@ -12,7 +12,9 @@
 name: obstacle_arc
 description: >-
   Wall 26 cm high between gripper and target; +4 cm drift in y and a 1 cm sine in y, 4 s.
-duration_s: 15.0
+category: obstacle
+method: dct
+duration_s: 12.0
 control_rate_hz: 100.0
 seed: 0
 robot:
@@ -24,6 +26,14 @@ target:
   motion:
     - !Translate {t_start: 0.0, t_end: 2.0, velocity: [0.0, 0.02, 0.0]}  # m/s
     - !Sine {t_start: 1.0, t_end: 4.0, amplitude: [0.0, 0.01, 0.0], frequency_hz: 0.5}  # m
+  # No time shift: the disturbance ends where the description says. No start offset: the
+  # gripper's trailing finger clears the wall's far edge by only 6-12 mm on the way down,
+  # and a goal 1 cm nearer the wall closes that gap.
+  randomization:  # drawn per attempt from the trial seed, uniform in +-value
+    speed_scale: 0.15  # relative, every segment's speed, amplitude and step
+    time_shift_s: 0.0  # s
+    initial_offset_m: 0.0  # m, start position in x and y
+    initial_yaw_deg: 5.0  # deg
 grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
 demonstration: demos/arc_over.csv
 obstacles:

@@ -5,7 +5,9 @@
 name: rotation
 description: >-
   Yaw at 20 deg/s for 2 s, -10 deg/s for 1.5 s, then a +10 deg step at 4.5 s.
-duration_s: 15.0
+category: rotation
+method: dct
+duration_s: 12.0
 control_rate_hz: 100.0
 seed: 0
 robot:
@@ -20,6 +22,12 @@ target:
     - !Rotate {t_start: 0.0, t_end: 2.0, angular_velocity_deg: [0.0, 0.0, 20.0]}   # deg/s
     - !Rotate {t_start: 2.5, t_end: 4.0, angular_velocity_deg: [0.0, 0.0, -10.0]}
     - !Step {t: 4.5, rotation_deg: [0.0, 0.0, 10.0]}  # deg, rotation vector
+  # No time shift: the disturbance ends where the description says.
+  randomization:  # drawn per attempt from the trial seed, uniform in +-value
+    speed_scale: 0.15  # relative, every segment's speed, amplitude and step
+    time_shift_s: 0.0  # s
+    initial_offset_m: 0.01  # m, start position in x and y
+    initial_yaw_deg: 5.0  # deg
 grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
 demonstration: demos/approach.csv
 obstacles: []

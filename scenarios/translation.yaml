@@ -4,9 +4,11 @@
 # target origin is the centre of the 6 cm box, so it rests on the table at z = 0.03.
 name: translation
 description: >-
-  +y at 5 cm/s for 1.5 s, reversed for 1.5 s, a -4 cm step in x at 3.5 s, then +x at 3 cm/s
-  for 1 s; the target ends 1 cm short of its start in x.
-duration_s: 15.0
+  +y at 5 cm/s for 1.5 s, reversed for 1.5 s, a -4 cm step in x at 3.5 s, then +x at 3 cm/s for
+  1 s; the target ends 1 cm short of its start in x.
+category: translation
+method: dct
+duration_s: 12.0
 control_rate_hz: 100.0
 seed: 0
 robot:
@@ -22,6 +24,12 @@ target:
     - !Translate {t_start: 1.5, t_end: 3.0, velocity: [0.0, -0.05, 0.0]}  # reversal
     - !Step {t: 3.5, translation: [-0.04, 0.0, 0.0]}                     # m
     - !Translate {t_start: 4.0, t_end: 5.0, velocity: [0.03, 0.0, 0.0]}
+  # No time shift: the disturbance ends where the description says.
+  randomization:  # drawn per attempt from the trial seed, uniform in +-value
+    speed_scale: 0.15  # relative, every segment's speed, amplitude and step
+    time_shift_s: 0.0  # s
+    initial_offset_m: 0.01  # m, start position in x and y
+    initial_yaw_deg: 5.0  # deg
 grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
 demonstration: demos/approach.csv
 obstacles: []

@@ -60,6 +60,43 @@ def arc_over():
     return t, p, r
 
 
+def _arc(displacement, height, *, peak=0.5, duration=5.0):
+    """A minimum-jerk approach by ``displacement`` (m) that rises ``height`` (m) above the
+    chord at phase ``peak`` (0..1 of the duration; 0.5 is mid-way) and points the gripper down
+    throughout (no rotation). An early peak clears an obstacle near the start, a late one an
+    obstacle near the goal."""
+    t, tau = _time(duration)
+    s = _minimum_jerk(tau)[:, None]
+    # tau^a (1 - tau)^3 peaks at tau = a / (a + 3), with zero slope and curvature at both
+    # ends for a > 2 (peak > 0.4), so the demo starts and ends at rest.
+    a = 3.0 * peak / (1.0 - peak)
+    bump = tau**a * (1.0 - tau) ** 3 / (peak**a * (1.0 - peak) ** 3)
+    p = s * np.asarray(displacement, dtype=float)
+    p[:, 2] += height * bump
+    return t, p, np.zeros_like(p)
+
+
+def arc_over_low_wall():
+    """Approach over a low wall close to the start: 0.28 m forward and 0.12 m down (the
+    obstacle_low_wall scenario's start-to-grasp displacement), rising 0.18 m above the chord
+    mid-way; no rotation."""
+    return _arc([0.28, 0.0, -0.12], 0.18)
+
+
+def arc_over_tall_wall():
+    """Approach over a tall wall close to the goal: 0.30 m forward and 0.21 m down (the
+    obstacle_tall_wall scenario's start-to-grasp displacement), rising 0.22 m above the chord
+    late (at 60 % of the time); no rotation."""
+    return _arc([0.30, 0.0, -0.21], 0.22, peak=0.6)
+
+
+def arc_over_beam():
+    """Approach over a horizontal beam: 0.26 m forward and 0.15 m down (the obstacle_beam
+    scenario's start-to-grasp displacement), rising 0.15 m above the chord a little after
+    mid-way (at 55 % of the time); no rotation."""
+    return _arc([0.26, 0.0, -0.15], 0.15, peak=0.55)
+
+
 def loop():
     """A 0.24 m diameter loop in a tilted plane that ends where it starts, with a +-20 degree
     rotation about z that also returns to zero."""
@@ -87,6 +124,9 @@ DEMOS = {
     "arc_over": arc_over,
     "loop": loop,
     "large_rotation": large_rotation,
+    "arc_over_low_wall": arc_over_low_wall,
+    "arc_over_tall_wall": arc_over_tall_wall,
+    "arc_over_beam": arc_over_beam,
 }
 
 

@@ -4,17 +4,18 @@ the target.
 
     python scripts/start_pose.py --start 0.45 0 0.40 --target 0.60 0 0.03
     python scripts/start_pose.py --start 0.40 0 0.30 --target 0.68 0 0.03 \
-        --seed-q 0 0.26 3.14 -2.27 0 0.96 1.57
+        --seed-q 0.007 -0.135 3.136 -2.321 -0.001 -0.223 1.569
 
 Prints ``initial_q`` rounded to 3 decimals (as the scenarios write it), the grasp frame's
-position and tilt from straight down at that rounded posture, and how many of the target
-box's 8 corners the camera sees there. The controller sees the target only through the
-simulated wrist camera (``camera_color_frame``), so a scenario whose first frame misses the
-target loses it before it starts.
+position and tilt from straight down at that rounded posture, how many of the target box's
+8 corners the camera sees there, and the joint closest to a position limit. The controller
+sees the target only through the simulated wrist camera (``camera_color_frame``), so a
+scenario whose first frame misses the target loses it before it starts. Exit status: 0 when
+all 8 corners are in view, 2 when some are not, 1 when the solve fails.
 
 The solve is Drake's InverseKinematics: a position constraint on ``grasp_frame``, a gaze
 constraint that points the camera's optical axis (+z) at the target centre, and a quadratic
-cost that keeps the posture near the seed (by default the scenarios' default posture).
+cost that keeps the posture near the seed (by default the shipped scenarios' standard start).
 """
 
 import argparse
@@ -22,7 +23,6 @@ import sys
 
 import numpy as np
 
-from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
@@ -30,8 +30,12 @@ from pydrake.solvers import Solve
 
 from dct_drake import models
 from dct_drake.camera import CameraIntrinsics, project
-from dct_drake.scenario import RobotConfig
 from dct_drake.target_motion import box_corners
+
+SEED_Q = np.array([-0.004, 0.102, 3.151, -1.538, -0.004, -1.185, 1.564])
+"""Default seed (rad): the shipped scenarios' standard start, grasp frame at (0.45, 0, 0.40)
+looking at (0.60, 0, 0.03), elbow up and wrist bent toward the table. Seeding from it keeps
+the solver in the same branch of the arm's redundancy for nearby starts."""
 
 
 def _build_plant():
@@ -86,7 +90,7 @@ def main(argv=None):
     parser.add_argument("--target", type=float, nargs=3, required=True,
                         metavar=("X", "Y", "Z"), help="target box centre in world (m)")
     parser.add_argument("--seed-q", type=float, nargs=7, default=None, metavar="Q",
-                        help="seed posture (rad); default: the scenarios' default initial_q")
+                        help="seed posture (rad); default: the shipped scenarios' standard start")
     parser.add_argument("--size", type=float, nargs=3, default=[0.06, 0.06, 0.06],
                         metavar=("SX", "SY", "SZ"), help="target box edge lengths (m)")
     parser.add_argument("--gaze-tolerance-deg", type=float, default=3.0,
@@ -94,8 +98,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
 
     plant = _build_plant()
-    q_seed = (np.asarray(args.seed_q) if args.seed_q is not None
-              else np.asarray(RobotConfig().initial_q, dtype=float))
+    q_seed = SEED_Q if args.seed_q is None else np.asarray(args.seed_q)
     q = solve_start_pose(plant, p_WG=args.start, p_WT=args.target, q_seed=q_seed,
                          gaze_tolerance_deg=args.gaze_tolerance_deg)
     if q is None:
@@ -108,6 +111,11 @@ def main(argv=None):
     print(f"grasp frame at {np.round(p_WG, 3).tolist()} m, tilted {tilt_deg:.0f} deg from "
           "straight down")
     print(f"box corners visible: {visible} of 8")
+    # Differential IK keeps the joints inside their limits, so a start near a limit stalls
+    # the arm in the directions that would cross it.
+    margin = np.minimum(q - models.POSITION_LOWER_LIMITS, models.POSITION_UPPER_LIMITS - q)
+    joint = int(np.argmin(margin))
+    print(f"closest joint limit: joint_{joint + 1}, {margin[joint]:.2f} rad away")
     return 0 if visible == 8 else 2
 
 

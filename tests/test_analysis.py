@@ -182,6 +182,18 @@ def test_scenario_goal_motion_converges():
         assert tail.state_error < 1e-9
 
 
+def test_every_shipped_scenario_stays_within_the_bound():
+    """zeta = 0 after each scenario's last disturbance, so the bound mu is 0 too: the model
+    driven by the grasp goal of every shipped scenario must come to rest on its final goal."""
+    paths = shipped_scenario_paths()
+    assert len(paths) == 20
+    for path in paths:
+        name, tails = measure_scenario_tail(path, k=K, c=C, m=M, etas=ETA_RANGE)
+        for eta, tail in tails.items():
+            assert tail.input_deviation == 0.0, (name, eta)
+            assert tail.state_error < 1e-9, (name, eta)
+
+
 def test_run_verification_passes_for_defaults_and_names_checks():
     report = run_verification(k=K, c=C, m=M, eta_range=ETA_RANGE, zeta=ZETA)
     assert report.passed, report.format_report()

@@ -34,7 +34,7 @@ def _short_scenario(tmp_path, text=""):
     source = (scenarios_dir() / "mixed_disturbance.yaml").read_text()
     demo = scenarios_dir() / "demos" / "approach.csv"
     source = source.replace("demonstration: demos/approach.csv", f"demonstration: {demo}")
-    source = source.replace("duration_s: 15.0", "duration_s: 0.5")
+    source = source.replace("duration_s: 12.0", "duration_s: 0.5")
     path = tmp_path / "short.yaml"
     path.write_text(source + text)
     return path

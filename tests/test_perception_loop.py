@@ -26,8 +26,8 @@ def test_mixed_disturbance_succeeds_through_the_noisy_camera(method):
     assert not m.target_lost
     assert m.max_joint_speed_rad_s <= CAP + 1e-6
     counts = result.perception_counts
-    # 30 Hz for 15 s, every frame seen and accepted.
-    assert counts["ACCEPTED"] >= 440
+    # 30 Hz for 12 s, every frame seen and accepted.
+    assert counts["ACCEPTED"] >= 355
     # The goal the controller saw is the measured one, not the truth: they differ by the
     # PnP noise and the 30 ms latency, and agree within a few mm once the target rests.
     t = result.series["t"]

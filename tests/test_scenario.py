@@ -73,7 +73,7 @@ def _assert_same(a, b, path="scenario"):
 def test_shipped_scenarios_load_and_are_consistent(tmp_path, name):
     s = load_scenario(_copy_scenarios(tmp_path) / f"{name}.yaml")
     assert s.name == name
-    assert s.duration_s == 15.0
+    assert s.duration_s == 12.0
     assert s.control_rate_hz == 100.0
     q = np.asarray(s.robot.initial_q)
     assert q.shape == (7,)

@@ -216,7 +216,10 @@ def test_randomized_motion_replays_per_seed_and_stays_within_its_bounds():
     from dct_drake.scenario import MotionRandomization, load_scenario
     from dct_drake.target_motion import randomized_motion
 
-    target = load_scenario(scenarios_dir() / "mixed_disturbance.yaml").target
+    target = dataclasses.replace(
+        load_scenario(scenarios_dir() / "mixed_disturbance.yaml").target,
+        randomization=MotionRandomization(),
+    )
     times = np.linspace(0.0, 8.0, 81)
     plain = TargetMotion.from_config(target)
     # No randomization: exactly the script.

@@ -6,7 +6,6 @@ the model is simulated with Drake's Simulator (a LinearSystem by default, or ``D
 """
 
 import dataclasses
-import importlib.resources
 from pathlib import Path
 
 import numpy as np
@@ -174,15 +173,11 @@ def measure_irregular_goal_tail(
 
 
 def shipped_scenario_paths():
-    """The scenarios/*.yaml of a source checkout, else of the installed package data."""
-    checkout = Path(__file__).resolve().parents[2] / "scenarios"
-    if checkout.is_dir():
-        return sorted(checkout.glob("*.yaml"))
-    try:
-        installed = importlib.resources.files("dct_drake._data.scenarios")
-    except ModuleNotFoundError:
-        return []
-    return sorted(Path(str(installed)).glob("*.yaml"))
+    """The scenario files of the shipped suite (``scenarios/paper_suite.yaml``)."""
+    from dct_drake.bench import DEFAULT_SUITE, load_suite
+    from dct_drake.models import scenarios_dir
+
+    return [Path(entry.file) for entry in load_suite(scenarios_dir() / DEFAULT_SUITE).scenarios]
 
 
 def scenario_goal_trajectory(scenario, *, t_end=None, sample_period=2e-3):

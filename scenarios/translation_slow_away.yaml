@@ -1,0 +1,32 @@
+# A slow, steady drift away from the robot (+x) over most of the first 5 s.
+# Frames (see dct_drake/scenario.py): world = robot base, +z up, table top at z = 0; the
+# target origin is the centre of the 6 cm box, so it rests on the table at z = 0.03.
+name: translation_slow_away
+description: >-
+  +x (away from the robot) at 2 cm/s for 4.5 s: 9 cm.
+category: translation
+method: dct
+duration_s: 12.0
+control_rate_hz: 100.0
+seed: 0
+robot:
+  # Grasp frame at (0.40, 0, 0.38), camera on (0.58, 0, 0.03)
+  # (scripts/start_pose.py): the target is in view from the first frame.
+  initial_q: [-0.003, 0.031, 3.147, -1.657, -0.002, -1.196, 1.564]  # rad
+  max_joint_speed: 1.0472  # rad/s
+target:
+  initial_pose: {translation: [0.58, 0.0, 0.03], rotation: !Rpy {deg: [0, 0, 0]}}
+  size: [0.06, 0.06, 0.06]  # m
+  motion:  # superposed; times in s, world axes
+    - !Translate {t_start: 0.0, t_end: 4.5, velocity: [0.02, 0.0, 0.0]}  # m/s
+  randomization:  # drawn per attempt from the trial seed, uniform in +-value
+    speed_scale: 0.15  # relative, every segment's speed, amplitude and step
+    time_shift_s: 0.2  # s
+    initial_offset_m: 0.01  # m, start position in x and y
+    initial_yaw_deg: 5.0  # deg
+grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
+demonstration: demos/approach.csv
+obstacles: []
+success:
+  position_tolerance_m: 0.010
+  orientation_tolerance: 0.05
