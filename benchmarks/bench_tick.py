@@ -18,7 +18,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from dct_drake.diagram import build_tracking_diagram
+from dct_drake.diagram import add_work_cell, build_tracking_diagram
 from dct_drake.models import scenarios_dir
 from dct_drake.scenario import load_scenario
 from dct_drake.trial import simulate_trial
@@ -35,24 +35,9 @@ def _median_us(fn, repeats):
 
 def _plant_only_rate(scenario, duration_s):
     """Real-time factor of the trial's plant commanded by a constant (C++ only)."""
-    from dct_drake import models
-    from dct_drake.diagram import PD_GAINS, PLANT_TIME_STEP_S
-    from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.multibody.tree import PdControllerGains
-
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=PLANT_TIME_STEP_S)
-    parser = Parser(plant)
-    models.configure_parser(parser)
-    models.load_workcell(plant, parser=parser)
-    gen3 = plant.GetModelInstanceByName(models.GEN3_MODEL_NAME)
-    plant.set_gravity_enabled(gen3, False)
-    for index in plant.GetJointActuatorIndices():
-        plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=PD_GAINS[0], d=PD_GAINS[1]))
-    plant.Finalize()
+    plant, _, gen3 = add_work_cell(builder, scenario)
     q = np.asarray(scenario.robot.initial_q)
-    plant.SetDefaultPositions(gen3, q)
     source = builder.AddSystem(ConstantVectorSource(np.concatenate([q, np.zeros(7)])))
     builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(gen3))
     simulator = Simulator(builder.Build())

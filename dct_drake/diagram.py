@@ -151,15 +151,13 @@ def _add_perception(builder, scenario, plant, gen3, target, *, seed):
     )
 
 
-def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
-    """Builds plant, target, perception, controller ``method`` and loggers for ``scenario``.
+def add_work_cell(builder, scenario):
+    """Adds the finalized plant (work cell, arm at the scenario's start, obstacles) and its
+    SceneGraph; returns ``(plant, scene_graph, gen3)``.
 
     The arm is a discrete MultibodyPlant with PD-controlled actuators and ideal gravity
-    compensation; the controller commands ``[q_d, v_d]``. ``seed`` (default: the scenario's)
-    drives every random stream of the trial. Loggers sample at the control rate.
+    compensation, commanded through ``plant.get_desired_state_input_port(gen3)``.
     """
-    seed = scenario.seed if seed is None else int(seed)
-    builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=PLANT_TIME_STEP_S)
     parser = Parser(plant)
     models.configure_parser(parser)
@@ -172,6 +170,19 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
         plant.get_joint_actuator(index).set_controller_gains(PdControllerGains(p=kp, d=kd))
     plant.Finalize()
     plant.SetDefaultPositions(gen3, np.asarray(scenario.robot.initial_q, dtype=float))
+    return plant, scene_graph, gen3
+
+
+def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
+    """Builds plant, target, perception, controller ``method`` and loggers for ``scenario``.
+
+    The arm is a discrete MultibodyPlant with PD-controlled actuators and ideal gravity
+    compensation; the controller commands ``[q_d, v_d]``. ``seed`` (default: the scenario's)
+    drives every random stream of the trial. Loggers sample at the control rate.
+    """
+    seed = scenario.seed if seed is None else int(seed)
+    builder = DiagramBuilder()
+    plant, scene_graph, gen3 = add_work_cell(builder, scenario)
     frame_E = plant.GetFrameByName(models.GRASP_FRAME, gen3)
 
     motion = randomized_motion(scenario.target, seed)

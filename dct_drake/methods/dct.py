@@ -54,17 +54,35 @@ def _make(inputs, primitive, *, eta, law="pose"):
             ),
         )
         builder.ExportInput(law.GetInputPort("keypoints_W"), "keypoints_W")
-    diff_ik = add_diff_ik(builder, inputs)
     builder.Connect(generator.get_output_port(), selector.get_input_port())
-    builder.Connect(selector.GetOutputPort("X_WNext"), law.GetInputPort("X_WE_desired"))
+    return _track_next_pose(
+        builder,
+        inputs,
+        goal_input=generator.GetInputPort("X_WGoal"),
+        pose_input=generator.GetInputPort("X_WE"),
+        next_pose=selector.GetOutputPort("X_WNext"),
+        control_point=selector.GetOutputPort("control_point"),
+        law=law,
+        name="dct_controller",
+    )
+
+
+def _track_next_pose(
+    builder, inputs, *, goal_input, pose_input, next_pose, control_point, law, name
+):
+    """Sends the next pose through the velocity ``law`` into the shared differential IK,
+    exports the method ports (``goal_input`` as X_WGoal, ``pose_input`` and the law's as
+    X_WE) and builds the controller diagram."""
+    diff_ik = add_diff_ik(builder, inputs)
+    builder.Connect(next_pose, law.GetInputPort("X_WE_desired"))
     builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
-    builder.ExportInput(generator.GetInputPort("X_WGoal"), "X_WGoal")
-    builder.ExportInput(generator.GetInputPort("X_WE"), "X_WE")
+    builder.ExportInput(goal_input, "X_WGoal")
+    builder.ExportInput(pose_input, "X_WE")
     builder.ConnectInput("X_WE", law.GetInputPort("X_WE"))
     export_diff_ik(builder, diff_ik)
-    builder.ExportOutput(selector.GetOutputPort("control_point"), "control_point")
+    builder.ExportOutput(control_point, "control_point")
     diagram = builder.Build()
-    diagram.set_name("dct_controller")
+    diagram.set_name(name)
     return diagram
 
 
@@ -105,14 +123,13 @@ def make_dmp_goal_switch_controller(inputs):
         GoalSwitchingDmp(primitive=primitive, period_s=period, eta=scenario.dct.eta),
     )
     law = builder.AddNamedSystem("pose_velocity_controller", PoseVelocityController(dt=period))
-    diff_ik = add_diff_ik(builder, inputs)
-    builder.Connect(dmp.GetOutputPort("X_WNext"), law.GetInputPort("X_WE_desired"))
-    builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
-    builder.ExportInput(dmp.GetInputPort("X_WGoal"), "X_WGoal")
-    builder.ExportInput(dmp.GetInputPort("X_WE"), "X_WE")
-    builder.ConnectInput("X_WE", law.GetInputPort("X_WE"))
-    export_diff_ik(builder, diff_ik)
-    builder.ExportOutput(dmp.GetOutputPort("control_point"), "control_point")
-    diagram = builder.Build()
-    diagram.set_name("dmp_goal_switch_controller")
-    return diagram
+    return _track_next_pose(
+        builder,
+        inputs,
+        goal_input=dmp.GetInputPort("X_WGoal"),
+        pose_input=dmp.GetInputPort("X_WE"),
+        next_pose=dmp.GetOutputPort("X_WNext"),
+        control_point=dmp.GetOutputPort("control_point"),
+        law=law,
+        name="dmp_goal_switch_controller",
+    )
