@@ -70,3 +70,15 @@ def test_verify_passes_for_defaults_and_fails_for_bad_gains(capsys):
     assert main(["verify"]) == 0
     assert "verification passed" in capsys.readouterr().out
     assert main(["verify", "--k", "-1"]) != 0
+
+
+def test_run_writes_a_self_contained_meshcat_replay(tmp_path, capsys):
+    html = tmp_path / "replay.html"
+    args = ["run", str(_short_scenario(tmp_path)), "--out", str(tmp_path / "o"), "--no-plots",
+            "--html", str(html)]
+    assert main(args) == 0
+    text = html.read_text()
+    assert text.lstrip().lower().startswith("<!doctype html") or "<html" in text[:1000].lower()
+    # The recording carries the scene and its animation, not a link to a live server.
+    assert len(text) > 100_000
+    assert "animation" in text.lower()
