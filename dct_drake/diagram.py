@@ -13,7 +13,6 @@ from pydrake.geometry import (
     ProximityProperties,
     Role,
 )
-from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import PdControllerGains

@@ -8,7 +8,7 @@ from pydrake.systems.framework import LeafSystem
 
 from dct_drake.poses import coordinates_to_pose, pose_to_coordinates
 from dct_drake.selector import select_control_point
-from dct_drake.trajectory import GeneralizedTrajectory, roll_generalized_trajectory
+from dct_drake.trajectory import roll_generalized_trajectory
 
 
 class DctGenerator(LeafSystem):

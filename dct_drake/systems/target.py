@@ -8,7 +8,6 @@ from pydrake.geometry import (
     FramePoseVector,
     GeometryFrame,
     GeometryInstance,
-    IllustrationProperties,
     MakePhongIllustrationProperties,
     PerceptionProperties,
     ProximityProperties,
