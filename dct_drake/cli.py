@@ -59,6 +59,9 @@ def _run_trial(scenario_path, args):
         args.html.parent.mkdir(parents=True, exist_ok=True)
         args.html.write_text(meshcat.StaticHtml())
         print(f"wrote {args.html}")
+    if args.meshcat and sys.stdin.isatty():
+        # The live view lives as long as this process: keep it up until the user is done.
+        input(f"Meshcat is serving {meshcat.web_url()}; press Enter to exit. ")
     return 0
 
 
