@@ -35,6 +35,8 @@ from pydrake.common.yaml import (
     yaml_load_typed,
 )
 
+from dct_drake.camera import CameraIntrinsics, CameraNoise
+
 
 class ScenarioError(ValueError):
     """A scenario file is malformed or holds a bad value. The message names file and field."""
@@ -231,18 +233,19 @@ class PerceptionConfig:
     mode: str = "camera"
     """"camera" (simulated wrist camera + PnP, the default) or "ground_truth" (the true
     target pose and keypoints, no delay)."""
-    width: int = 640
-    height: int = 480
-    fx: float = 653.68
+    # The defaults are the camera model's own (dct_drake.camera), so they live in one place.
+    width: int = CameraIntrinsics.width
+    height: int = CameraIntrinsics.height
+    fx: float = CameraIntrinsics.fx
     """Focal lengths and principal point (px)."""
-    fy: float = 651.86
-    cx: float = 311.75
-    cy: float = 232.40
-    pixel_sigma_px: float = 0.5
+    fy: float = CameraIntrinsics.fy
+    cx: float = CameraIntrinsics.cx
+    cy: float = CameraIntrinsics.cy
+    pixel_sigma_px: float = CameraNoise.pixel_sigma_px
     """Pixel noise of each keypoint (px, standard deviation)."""
-    depth_subpixel_px: float = 0.08
+    depth_subpixel_px: float = CameraNoise.depth_subpixel_px
     """Stereo subpixel error s of the depth model sigma_Z = s Z^2 / (f B) (px)."""
-    depth_baseline_m: float = 0.050
+    depth_baseline_m: float = CameraNoise.depth_baseline_m
     """Stereo baseline B of the depth model (m)."""
     frame_rate_hz: float = 30.0
     latency_s: float = 0.030
@@ -251,7 +254,7 @@ class PerceptionConfig:
     """Probability that a frame is lost (0..1)."""
     outlier_rate: float = 0.0
     """Probability that a keypoint is an outlier (0..1); enables RANSAC PnP."""
-    outlier_px: float = 40.0
+    outlier_px: float = CameraNoise.outlier_px
     """Displacement of an outlier keypoint (px)."""
     min_depth_m: float = 0.07
     """Points closer than this are not measured (m)."""
