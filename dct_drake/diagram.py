@@ -93,7 +93,7 @@ class _PerceptionPorts:
     status: object = None
 
 
-def _add_perception(builder, scenario, plant, gen3, target, *, seed):
+def _add_perception(builder, scenario, plant, gen3, target, true_goal, *, seed):
     """What the controller sees of the target: the grasp goal, the keypoints, the gate.
 
     With the camera the goal is built from the measured target pose (the camera pose at
@@ -102,11 +102,9 @@ def _add_perception(builder, scenario, plant, gen3, target, *, seed):
     X_TG = scenario.grasp_offset.GetDeterministicValue()
     config = scenario.perception
     if config.mode == "ground_truth":
-        goal = builder.AddNamedSystem("perceived_goal", GraspGoal(X_TG=X_TG))
-        builder.Connect(target.GetOutputPort("X_WT"), goal.get_input_port())
         return _PerceptionPorts(
-            X_WGoal=goal.GetOutputPort("X_WGoal"),
-            X_WGoal_vector=goal.GetOutputPort("X_WGoal_vector"),
+            X_WGoal=true_goal.GetOutputPort("X_WGoal"),
+            X_WGoal_vector=true_goal.GetOutputPort("X_WGoal_vector"),
             keypoints_W=target.GetOutputPort("keypoints_W"),
         )
     p_TK = target.motion.p_TK
@@ -209,7 +207,7 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
             MethodInputs(scenario=scenario, plant=plant, model_instance=gen3, frame_E=frame_E),
         ),
     )
-    perception = _add_perception(builder, scenario, plant, gen3, target, seed=seed)
+    perception = _add_perception(builder, scenario, plant, gen3, target, goal, seed=seed)
     builder.Connect(perception.X_WGoal, controller.GetInputPort("X_WGoal"))
     if controller.HasInputPort("keypoints_W"):
         builder.Connect(perception.keypoints_W, controller.GetInputPort("keypoints_W"))

@@ -43,7 +43,7 @@ class FramePoseSensor(LeafSystem):
         self._plant_context = plant.CreateDefaultContext()
         num_states = plant.num_multibody_states(model_instance)
         self.DeclareVectorInputPort("robot_state", num_states)
-        self.DeclareAbstractOutputPort(
+        self._pose_port = self.DeclareAbstractOutputPort(
             "X_WF", lambda: Value(RigidTransform()), self._calc_pose
         )
         self.DeclareVectorOutputPort("X_WF_vector", 12, self._calc_vector)
@@ -58,7 +58,8 @@ class FramePoseSensor(LeafSystem):
         output.set_value(self._pose(context))
 
     def _calc_vector(self, context, output):
-        output.SetFromVector(pose_to_vector(self._pose(context)))
+        # From the (cached) pose output: one forward kinematics per context, not two.
+        output.SetFromVector(pose_to_vector(self._pose_port.Eval(context)))
 
 
 class CollisionMonitor(LeafSystem):
