@@ -116,9 +116,11 @@ def _safety_summary(tracking, context, scenario, series):
     plant = tracking.plant
     nq = plant.num_positions(tracking.model_instance)
     counts = None
-    if tracking.controller.HasSubsystemNamed("diff_ik"):
-        diff_ik = tracking.controller.GetSubsystemByName("diff_ik")
-        counts = diff_ik.safety_counts(diff_ik.GetMyContextFromRoot(context))
+    # The commander, or a planner that bypasses it: whichever counts its safety ticks.
+    for system in tracking.controller.GetSystems():
+        if hasattr(system, "safety_counts"):
+            counts = system.safety_counts(system.GetMyContextFromRoot(context))
+            break
     if tracking.plant_rate_loggers:
         log = tracking.plant_rate_loggers["robot_state"].FindLog(context)
         v_measured, rate = log.data()[nq:].T, 1.0 / plant.time_step()

@@ -20,20 +20,21 @@ separate planning model (the work cell and the scenario's obstacles in a Drake
    goal pose raised by 0.10 or 0.20 m. If none is free, the first of ``RANDOM_VIAS`` random
    configurations about the joint-space midpoint (fixed seed) with free edges;
 3. timing: each segment is a minimum-jerk blend (at rest at its ends, so the arm stops at a
-   via point), its duration chosen so that the fastest
-   joint peaks at the joint speed cap. Joint-space lines between configurations within the
-   position limits stay within them; so the cap and the limits hold by construction (and are
-   clipped again as a hard promise).
+   via point), its duration chosen so that the fastest joint peaks at
+   ``PLAN_SPEED_FRACTION`` of the joint speed cap. Joint-space lines between configurations
+   within the position limits stay within them (and are clipped again as a hard promise).
 
 The trajectory is sent as ``desired_state`` directly (no differential IK: that would not
 follow the planned, collision-checked joint path), with ``commanded_velocity`` its
-derivative. The goal is predicted at constant velocity (alpha-beta estimate, as pbvs-ff) over
-the previous plan's planning-plus-execution time, at most ``MAX_PREDICTION_S``.
+derivative, on a path clock that the shared tracking governor (``dct_drake.safety``) slows
+when it predicts the PD-tracked arm would overshoot the cap (a replan starts from rest while
+the arm still moves). The goal is predicted at constant velocity (alpha-beta estimate, as
+pbvs-ff) over the previous plan's planning-plus-execution time, at most ``MAX_PREDICTION_S``.
 
-Planning time is charged in simulated time, as the real robot waits for its planner: the
-wall-clock time of each plan is measured, and the arm holds still (zero velocity, at its
-commanded position) for that long before executing. Results therefore vary slightly from run
-to run and from machine to machine.
+Planning time is charged in simulated time, as the real robot waits for its planner: the arm
+holds still (zero velocity, at its commanded position) for ``PlanningWork.charged_s``, a fixed
+time per IK solve and collision check (``CHARGE_PER_IK_S``, ...), so runs are reproducible
+and independent of the machine's load (the wall-clock times are kept as diagnostics).
 
 Replanning: while a plan executes, when the goal deviates from the plan's constant-velocity
 expectation by more than ``REPLAN_DISTANCE_M`` (2 cm) or ``REPLAN_ANGLE_RAD`` (10 deg); once
@@ -58,7 +59,7 @@ from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from dct_drake import models
+from dct_drake import models, safety
 from dct_drake.systems.baselines import (
     GoalVelocityEstimator,
     pose_error_twist,
@@ -85,9 +86,10 @@ MIN_SEGMENT_S = 0.05
 # Peak of the minimum-jerk blend's derivative: max d/dtau (10 tau^3 - 15 tau^4 + 6 tau^5).
 _MIN_JERK_PEAK = 1.875
 PLAN_SPEED_FRACTION = 0.97
-"""The plans are timed for this fraction of the joint cap: the PD-tracked arm overshoots a
-min-jerk speed peak (by up to 1.5 % at the full cap, measured at 1 kHz in ``dct-drake
-faults``), and this controller does not pass through the commander's tracking governor."""
+"""The plans are timed for this fraction of the joint cap. The tracking governor predicts the
+arm under a held command, and a minimum-jerk plan's speed still rises over the prediction's
+horizon: timed for the full cap, the PD-tracked arm overshot it by 1.8 % on ``dct-drake
+faults``'s 50 % dropout trial with the governor on (0.992 of the cap at this fraction)."""
 
 
 def _build_planning_model(scenario):
@@ -100,6 +102,29 @@ def _build_planning_model(scenario):
     add_obstacles(plant, scenario.obstacles)
     plant.Finalize()
     return builder.Build()
+
+
+CHARGE_PER_IK_S = 0.02
+CHARGE_PER_EDGE_S = 0.01
+CHARGE_PER_CONFIG_S = 0.001
+"""The planning time charged per IK solve, edge check and configuration check (s): round
+values of a least-squares fit to 24 plans on the development machine (10.7 ms per IK solve,
+12.2 ms per edge check, 9 ms fixed; a one-edge plan took 14-59 ms, a 12-IK, 23-edge plan
+419 ms, with the machine's 2 cores shared)."""
+
+
+@dataclass
+class PlanningWork:
+    """What one plan took: IK solves, collision-checked edges and configurations."""
+
+    ik_solves: int = 0
+    edge_checks: int = 0
+    config_checks: int = 0
+
+    def charged_s(self):
+        """The planning time charged for it (s): deterministic, independent of the load."""
+        return (CHARGE_PER_IK_S * self.ik_solves + CHARGE_PER_EDGE_S * self.edge_checks
+                + CHARGE_PER_CONFIG_S * self.config_checks)
 
 
 class GlobalPlanner:
@@ -124,18 +149,22 @@ class GlobalPlanner:
             edge_step_size=EDGE_STEP_RAD,
             env_collision_padding=CLEARANCE_M,
         )
+        self.work = PlanningWork()
 
     def config_free(self, q):
         """True when ``q`` is collision-free with the environment padding."""
+        self.work.config_checks += 1
         return bool(self._checker.CheckConfigCollisionFree(np.asarray(q, dtype=float)))
 
     def edge_free(self, q_a, q_b):
         """True when the joint-space line from q_a to q_b is collision-free."""
+        self.work.edge_checks += 1
         return bool(self._checker.CheckEdgeCollisionFree(
             np.asarray(q_a, dtype=float), np.asarray(q_b, dtype=float)))
 
     def solve_ik(self, X_WGoal, q_seed):
         """A configuration near ``q_seed`` with the grasp frame at X_WGoal, clear of obstacles."""
+        self.work.ik_solves += 1
         ik = InverseKinematics(self._plant, self._plant_context)
         p = X_WGoal.translation()
         tolerance = np.full(3, IK_POSITION_TOLERANCE_M)
@@ -191,7 +220,9 @@ class GlobalPlanner:
         return float(np.abs(np.diff(waypoints, axis=0)).max(axis=1).sum())
 
     def plan(self, q_start, X_WGoal):
-        """Waypoints (m, 7) from q_start to a configuration at X_WGoal, or None."""
+        """Waypoints (m, 7) from q_start to a configuration at X_WGoal, or None. ``work``
+        counts what it took."""
+        self.work = PlanningWork()
         q_start = np.asarray(q_start, dtype=float)
         q_goal = self.solve_ik(X_WGoal, q_start)
         if q_goal is None:
@@ -255,28 +286,60 @@ def _deviation(X_a, X_b):
     return float(np.linalg.norm(e[3:])), float(np.linalg.norm(e[:3]))
 
 
+class MinJerkPath:
+    """A polyline of joint waypoints timed as minimum-jerk blends for ``max_joint_speed``."""
+
+    def __init__(self, waypoints, max_joint_speed):
+        self._waypoints = np.asarray(waypoints, dtype=float)
+        self._durations = min_jerk_durations(self._waypoints, max_joint_speed)
+
+    def end_time(self):
+        return float(np.sum(self._durations))
+
+    def state(self, t):
+        return min_jerk_state(self._waypoints, self._durations, t)
+
+
 @dataclass(frozen=True)
 class _PlanState:
-    """What the controller is doing: holding at ``q_hold`` until ``t_exec``, then executing."""
+    """What the controller is doing: holding at ``q_hold`` until ``t_exec``, then running
+    ``path`` (``state(s)``, ``end_time()``; None: hold) on its own clock.
+
+    The path clock reads ``clock_s`` at ``t_clock`` and advances at ``rate`` (path seconds per
+    second; the tracking governor sets it each tick), so the command at time t is the path's
+    state at ``clock_s + rate (t - t_clock)`` with its velocity times ``rate``.
+    """
 
     q_hold: np.ndarray
     t_exec: float = 0.0
-    waypoints: np.ndarray = None
-    durations: np.ndarray = None
+    path: object = None
     t_plan: float = 0.0
     X_WGoal_planned: RigidTransform = None
     V_WGoal_planned: np.ndarray = field(default_factory=lambda: np.zeros(6))
     horizon_s: float = 0.0
-    X_WAim: RigidTransform = None
     last_total_s: float = 0.0
+    clock_s: float = 0.0
+    t_clock: float = 0.0
+    rate: float = 1.0
+    governed_ticks: int = 0
+
+    def path_time(self, t):
+        return self.clock_s + self.rate * max(t - max(self.t_clock, self.t_exec), 0.0)
 
     def state_at(self, t):
-        if self.waypoints is None or t < self.t_exec:
+        if self.path is None or t < self.t_exec:
             return self.q_hold.copy(), np.zeros_like(self.q_hold)
-        return min_jerk_state(self.waypoints, self.durations, t - self.t_exec)
+        q, v = self.path.state(self.path_time(t))
+        return q, self.rate * v
 
     def finished(self, t):
-        return self.waypoints is not None and t >= self.t_exec + float(np.sum(self.durations))
+        return self.path is not None and t >= self.t_exec and (
+            self.path_time(t) >= self.path.end_time())
+
+
+PLAN_RATES = (1.0, 0.9, 0.8, 0.6, 0.4, 0.2, 0.0)
+"""The path-clock rates the tracking governor tries, fastest first (as the commander's
+``safety.GOVERNOR_SCALES``): slowing the clock keeps the planned, collision-checked path."""
 
 
 class GlobalPlanController(LeafSystem):
@@ -297,23 +360,39 @@ class GlobalPlanController(LeafSystem):
 
     ``X_WE`` (measured grasp pose) is used only once a plan has finished, for the arrival
     check; between replans the plan runs open loop. ``robot_state`` seeds the hold position
-    at initialization; afterwards the controller plans from its own commanded configuration.
+    at initialization and feeds the tracking governor; otherwise the controller plans from its
+    own commanded configuration.
     When connected, ``velocity_scale`` < 1 (the perception side has lost the target) suspends
     replanning: the goal is then a held, stale estimate; the current plan runs to its end.
-    ``charged_planning_time_s`` replaces the measured wall-clock planning time (for
-    reproducible runs); None charges the measured time. ``planning_times_s`` and
+
+    These planners command a joint path, not a twist, so they bypass the differential-IK
+    commander; with a ``tracking_model`` (the PD-tracked arm of ``dct_drake.safety``) they get
+    its tracking governor on the path clock instead: each tick the fastest of ``PLAN_RATES``
+    whose command the governor predicts keeps the measured arm within the cap (the path is
+    only slowed, never left). ``safety_counts`` reports the ticks it slowed.
+
+    ``charged_planning_time_s`` replaces the planner's charge (``PlanningWork.charged_s``) by
+    a fixed time per plan. ``planning_times_s`` (the measured wall-clock times) and
     ``failed_plans`` collect the measured time of every plan and the failures (diagnostics
     only, outside the Context: they accumulate over simulations).
     """
 
     def __init__(self, *, planner, period_s, max_joint_speed, position_limits,
-                 charged_planning_time_s=None):
+                 charged_planning_time_s=None, plant=None, tracking_model=None):
         super().__init__()
         self._planner = planner
         self._cap = float(max_joint_speed)
         self._lower, self._upper = (np.asarray(x, dtype=float) for x in position_limits)
         self._nq = len(self._lower)
         self._charged = charged_planning_time_s
+        self._tracking = tracking_model
+        if tracking_model is not None:
+            self._plant = plant
+            self._plant_context = plant.CreateDefaultContext()
+            self._governor_cap = tracking_model.cap_fraction * np.minimum(
+                self._cap, plant.GetVelocityUpperLimits())
+            self._num_samples = int(np.ceil(tracking_model.horizon_s / (
+                tracking_model.sample_steps * tracking_model.plant_time_step_s)))
         self.planning_times_s = []
         self.failed_plans = 0
         self._goal = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
@@ -327,6 +406,11 @@ class GlobalPlanController(LeafSystem):
         self.DeclareVectorOutputPort("desired_state", 2 * self._nq, self._calc_desired_state)
         self.DeclareVectorOutputPort("commanded_velocity", self._nq, self._calc_velocity)
 
+    def safety_counts(self, context):
+        """Ticks per safety reason so far (only the tracking governor acts here)."""
+        plan = context.get_abstract_state(self._plan_index).get_value()
+        return {"tracking_governor": int(plan.governed_ticks)}
+
     def _initialize(self, context, state):
         q = self._state.Eval(context)[: self._nq].copy()
         state.get_mutable_abstract_state(self._plan_index).set_value(_PlanState(q_hold=q))
@@ -336,7 +420,7 @@ class GlobalPlanController(LeafSystem):
             return False  # still waiting for the planner
         if self._scale.HasValue(context) and not self._scale.Eval(context)[0] >= 1.0:
             return False  # target lost: do not plan to a stale estimate
-        if plan.waypoints is None:
+        if plan.path is None:
             return True
         if plan.finished(t):
             distance, angle = _deviation(self._measured.Eval(context), X_WGoal)
@@ -346,35 +430,79 @@ class GlobalPlanController(LeafSystem):
         distance, angle = _deviation(expected, X_WGoal)
         return distance > REPLAN_DISTANCE_M or angle > REPLAN_ANGLE_RAD
 
+    def make_plan(self, q_start, X_WAim):
+        """``(path, charged_s)``: a timed joint path from q_start to X_WAim (None when the
+        planner finds none) and the planning time charged to the arm (s)."""
+        start = time.perf_counter()
+        waypoints = self._planner.plan(q_start, X_WAim)
+        self.planning_times_s.append(time.perf_counter() - start)
+        charged = (self._planner.work.charged_s() if self._charged is None
+                   else float(self._charged))
+        if waypoints is None:
+            return None, charged
+        return MinJerkPath(waypoints, PLAN_SPEED_FRACTION * self._cap), charged
+
     def _update(self, context, state):
         t = context.get_time()
         plan = context.get_abstract_state(self._plan_index).get_value()
         X_WGoal = self._goal.Eval(context)
-        if not self._needs_plan(plan, t, X_WGoal, context):
-            return
-        q_hold, _ = plan.state_at(t)
-        q_hold = np.clip(q_hold, self._lower, self._upper)
-        V_WGoal = np.array(self._goal_velocity.Eval(context))
-        horizon = min(plan.last_total_s, MAX_PREDICTION_S)
-        X_WAim = _extrapolate(X_WGoal, V_WGoal, horizon)
-        start = time.perf_counter()
-        waypoints = self._planner.plan(q_hold, X_WAim)
-        elapsed = time.perf_counter() - start
-        self.planning_times_s.append(elapsed)
-        charged = elapsed if self._charged is None else float(self._charged)
-        if waypoints is None:
-            self.failed_plans += 1
-            new = replace(plan, q_hold=q_hold, t_exec=t + charged, waypoints=None,
-                          durations=None)
-        else:
-            durations = min_jerk_durations(waypoints, PLAN_SPEED_FRACTION * self._cap)
-            new = _PlanState(
-                q_hold=q_hold, t_exec=t + charged, waypoints=waypoints, durations=durations,
-                t_plan=t, X_WGoal_planned=X_WGoal, V_WGoal_planned=V_WGoal,
-                horizon_s=horizon, X_WAim=X_WAim,
-                last_total_s=charged + float(np.sum(durations)),
-            )
-        state.get_mutable_abstract_state(self._plan_index).set_value(new)
+        if self._needs_plan(plan, t, X_WGoal, context):
+            q_hold, _ = plan.state_at(t)
+            q_hold = np.clip(q_hold, self._lower, self._upper)
+            V_WGoal = np.array(self._goal_velocity.Eval(context))
+            horizon = min(plan.last_total_s, MAX_PREDICTION_S)
+            X_WAim = _extrapolate(X_WGoal, V_WGoal, horizon)
+            path, charged = self.make_plan(q_hold, X_WAim)
+            if path is None:
+                self.failed_plans += 1
+                plan = replace(plan, q_hold=q_hold, t_exec=t + charged, path=None)
+            else:
+                plan = _PlanState(
+                    q_hold=q_hold, t_exec=t + charged, path=path, t_plan=t,
+                    X_WGoal_planned=X_WGoal, V_WGoal_planned=V_WGoal, horizon_s=horizon,
+                    last_total_s=charged + path.end_time(), t_clock=t + charged,
+                    governed_ticks=plan.governed_ticks,
+                )
+        state.get_mutable_abstract_state(self._plan_index).set_value(
+            self._govern(context, plan, t))
+
+    def _govern(self, context, plan, t):
+        """``plan`` with its clock restarted at t and the rate for the next tick."""
+        if plan.path is None or t < plan.t_exec or plan.finished(t):
+            return plan
+        s = plan.path_time(t)
+        rate = 1.0
+        if self._tracking is not None:
+            rate = self._governed_rate(context, plan, s)
+        governed = plan.governed_ticks + (rate < 1.0)
+        return replace(plan, clock_s=s, t_clock=t, rate=rate, governed_ticks=governed)
+
+    def _governed_rate(self, context, plan, s):
+        x = np.asarray(self._state.Eval(context))
+        if not np.all(np.isfinite(x)):
+            return 0.0
+        q_measured, v_measured = x[: self._nq], x[self._nq:]
+        q_d, v_path = plan.path.state(s)
+        v_prev = plan.rate * v_path
+        e0 = q_d - q_measured
+        if not safety.governor_needed(e0=e0, v_measured=v_measured, v_new=v_path,
+                                      cap=self._governor_cap, model=self._tracking):
+            return 1.0
+        self._plant.SetPositions(self._plant_context, q_measured)
+        M = self._plant.CalcMassMatrix(self._plant_context)
+        prediction = safety.governor_prediction(
+            Phi=safety.tracking_transition(M, self._tracking), num_samples=self._num_samples,
+            e0=e0, v_measured=v_measured, v_prev=v_prev)
+        # Unlike the commander's, the held command need not have been checked at the last
+        # tick (a new plan starts while the arm still moves), so each rate is checked whole.
+        excess = []
+        for rate in PLAN_RATES:
+            v_predicted = prediction.free + prediction.response @ (rate * v_path - v_prev)
+            peak = float(np.max(np.abs(v_predicted) / self._governor_cap))
+            if peak <= 1.0:
+                return rate
+            excess.append(peak)
+        return PLAN_RATES[int(np.argmin(excess))]
 
     def _commanded(self, context):
         plan = context.get_abstract_state(self._plan_index).get_value()
@@ -389,8 +517,11 @@ class GlobalPlanController(LeafSystem):
         output.SetFromVector(self._commanded(context)[1])
 
 
-def make_global_plan_controller(inputs):
-    """Plan-execute-replan with IK, collision-checked joint paths and min-jerk timing."""
+def make_plan_controller_diagram(inputs, *, name, controller_class, planner):
+    """The plan-execute-replan controller ``controller_class`` (a ``GlobalPlanController``)
+    on ``planner``, behind the goal-velocity estimator, with the method ports exported."""
+    from dct_drake.methods.common import tracking_model
+
     scenario = inputs.scenario
     period = 1.0 / scenario.control_rate_hz
     plant = inputs.plant
@@ -399,12 +530,14 @@ def make_global_plan_controller(inputs):
         "goal_velocity_estimator", GoalVelocityEstimator(period_s=period, alpha=FILTER_ALPHA)
     )
     controller = builder.AddNamedSystem(
-        "global_plan",
-        GlobalPlanController(
-            planner=GlobalPlanner(scenario),
+        name,
+        controller_class(
+            planner=planner,
             period_s=period,
             max_joint_speed=scenario.robot.max_joint_speed,
             position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
+            plant=plant,
+            tracking_model=tracking_model(inputs),
         ),
     )
     builder.ExportInput(controller.GetInputPort("X_WGoal"), "X_WGoal")
@@ -416,5 +549,12 @@ def make_global_plan_controller(inputs):
     builder.ExportOutput(controller.GetOutputPort("desired_state"), "desired_state")
     builder.ExportOutput(controller.GetOutputPort("commanded_velocity"), "commanded_velocity")
     diagram = builder.Build()
-    diagram.set_name("global_plan_controller")
+    diagram.set_name(f"{name}_controller")
     return diagram
+
+
+def make_global_plan_controller(inputs):
+    """Plan-execute-replan with IK, collision-checked joint paths and min-jerk timing."""
+    return make_plan_controller_diagram(
+        inputs, name="global_plan", controller_class=GlobalPlanController,
+        planner=GlobalPlanner(inputs.scenario))

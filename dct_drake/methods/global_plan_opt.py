@@ -32,14 +32,11 @@ therefore reproducible and independent of the load, unlike ``global-plan``'s wal
 charge.
 """
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
 from pydrake.planning import KinematicTrajectoryOptimization, SceneGraphCollisionChecker
 from pydrake.solvers import SnoptSolver, SolverOptions
-from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import BsplineTrajectory
 
 from dct_drake import models
@@ -47,16 +44,13 @@ from dct_drake.methods.common import MAX_JOINT_ACCELERATION
 from dct_drake.methods.global_plan import (
     CLEARANCE_M,
     EDGE_STEP_RAD,
-    FILTER_ALPHA,
-    MAX_PREDICTION_S,
     GlobalPlanController,
     GlobalPlanner,
+    MinJerkPath,
     _build_planning_model,
-    _extrapolate,
+    make_plan_controller_diagram,
     min_jerk_durations,
-    min_jerk_state,
 )
-from dct_drake.systems.baselines import GoalVelocityEstimator
 
 NUM_CONTROL_POINTS = 10
 PATH_LENGTH_WEIGHT = 0.1
@@ -69,20 +63,6 @@ CHARGE_PER_EVALUATION_S = 0.01
 MIN_DURATION_S = 0.1
 MAJOR_ITERATIONS = 100
 MAX_DURATION_S = 10.0
-
-
-class _MinJerkPath:
-    """The seed's minimum-jerk timing behind the trajectory interface the controller uses."""
-
-    def __init__(self, waypoints, max_joint_speed):
-        self._waypoints = np.asarray(waypoints, dtype=float)
-        self._durations = min_jerk_durations(self._waypoints, max_joint_speed)
-
-    def end_time(self):
-        return float(np.sum(self._durations))
-
-    def state(self, t):
-        return min_jerk_state(self._waypoints, self._durations, t)
 
 
 class _SplinePath:
@@ -199,34 +179,8 @@ class OptimizingPlanner(GlobalPlanner):
         trajectory, evaluations = self.optimize(seed, max_joint_speed)
         if trajectory is None:
             self.fallback_plans += 1
-            return _MinJerkPath(seed, max_joint_speed), evaluations
+            return MinJerkPath(seed, max_joint_speed), evaluations
         return _SplinePath(trajectory), evaluations
-
-
-@dataclass(frozen=True)
-class _PathPlanState:
-    """As ``global_plan._PlanState``, with a timed path instead of waypoints."""
-
-    q_hold: np.ndarray
-    t_exec: float = 0.0
-    path: object = None
-    t_plan: float = 0.0
-    X_WGoal_planned: object = None
-    V_WGoal_planned: np.ndarray = field(default_factory=lambda: np.zeros(6))
-    horizon_s: float = 0.0
-    last_total_s: float = 0.0
-
-    @property
-    def waypoints(self):
-        return self.path  # what GlobalPlanController._needs_plan tests for None
-
-    def state_at(self, t):
-        if self.path is None or t < self.t_exec:
-            return self.q_hold.copy(), np.zeros_like(self.q_hold)
-        return self.path.state(t - self.t_exec)
-
-    def finished(self, t):
-        return self.path is not None and t >= self.t_exec + self.path.end_time()
 
 
 class OptimizedPlanController(GlobalPlanController):
@@ -242,64 +196,16 @@ class OptimizedPlanController(GlobalPlanController):
         self.evaluations = []
         self.charged_times_s = []
 
-    def _initialize(self, context, state):
-        q = self._state.Eval(context)[: self._nq].copy()
-        state.get_mutable_abstract_state(self._plan_index).set_value(_PathPlanState(q_hold=q))
-
-    def _update(self, context, state):
-        t = context.get_time()
-        plan = context.get_abstract_state(self._plan_index).get_value()
-        X_WGoal = self._goal.Eval(context)
-        if not self._needs_plan(plan, t, X_WGoal, context):
-            return
-        q_hold, _ = plan.state_at(t)
-        q_hold = np.clip(q_hold, self._lower, self._upper)
-        V_WGoal = np.array(self._goal_velocity.Eval(context))
-        horizon = min(plan.last_total_s, MAX_PREDICTION_S)
-        X_WAim = _extrapolate(X_WGoal, V_WGoal, horizon)
-        path, evaluations = self._planner.plan_trajectory(q_hold, X_WAim, self._cap)
+    def make_plan(self, q_start, X_WAim):
+        path, evaluations = self._planner.plan_trajectory(q_start, X_WAim, self._cap)
         charged = CHARGE_PER_PLAN_S + CHARGE_PER_EVALUATION_S * evaluations
         self.evaluations.append(evaluations)
         self.charged_times_s.append(charged)
-        if path is None:
-            self.failed_plans += 1
-            new = _PathPlanState(q_hold=q_hold, t_exec=t + charged,
-                                 last_total_s=plan.last_total_s)
-        else:
-            new = _PathPlanState(
-                q_hold=q_hold, t_exec=t + charged, path=path, t_plan=t,
-                X_WGoal_planned=X_WGoal, V_WGoal_planned=V_WGoal, horizon_s=horizon,
-                last_total_s=charged + path.end_time(),
-            )
-        state.get_mutable_abstract_state(self._plan_index).set_value(new)
+        return path, charged
 
 
 def make_global_plan_opt_controller(inputs):
     """Plan-execute-replan with a trajectory-optimized, collision-constrained joint path."""
-    scenario = inputs.scenario
-    period = 1.0 / scenario.control_rate_hz
-    plant = inputs.plant
-    builder = DiagramBuilder()
-    estimator = builder.AddNamedSystem(
-        "goal_velocity_estimator", GoalVelocityEstimator(period_s=period, alpha=FILTER_ALPHA)
-    )
-    controller = builder.AddNamedSystem(
-        "global_plan_opt",
-        OptimizedPlanController(
-            planner=OptimizingPlanner(scenario),
-            period_s=period,
-            max_joint_speed=scenario.robot.max_joint_speed,
-            position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
-        ),
-    )
-    builder.ExportInput(controller.GetInputPort("X_WGoal"), "X_WGoal")
-    builder.ConnectInput("X_WGoal", estimator.GetInputPort("X_WGoal"))
-    builder.Connect(estimator.GetOutputPort("V_WGoal"), controller.GetInputPort("V_WGoal"))
-    builder.ExportInput(controller.GetInputPort("X_WE"), "X_WE")
-    builder.ExportInput(controller.GetInputPort("robot_state"), "robot_state")
-    builder.ExportInput(controller.GetInputPort("velocity_scale"), "velocity_scale")
-    builder.ExportOutput(controller.GetOutputPort("desired_state"), "desired_state")
-    builder.ExportOutput(controller.GetOutputPort("commanded_velocity"), "commanded_velocity")
-    diagram = builder.Build()
-    diagram.set_name("global_plan_opt_controller")
-    return diagram
+    return make_plan_controller_diagram(
+        inputs, name="global_plan_opt", controller_class=OptimizedPlanController,
+        planner=OptimizingPlanner(inputs.scenario))

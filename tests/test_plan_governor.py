@@ -1,0 +1,121 @@
+"""The planners' path clock and its tracking governor (``dct_drake.methods.global_plan``)."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from dct_drake.faults import apply_fault
+from dct_drake.methods import MethodInputs
+from dct_drake.methods.common import tracking_model
+from dct_drake.methods.global_plan import (
+    CHARGE_PER_EDGE_S,
+    CHARGE_PER_IK_S,
+    GlobalPlanController,
+    GlobalPlanner,
+    MinJerkPath,
+    PlanningWork,
+    _PlanState,
+)
+from dct_drake.models import GRASP_FRAME, scenarios_dir
+from dct_drake.safety import CAP_TOLERANCE
+from dct_drake.scenario import load_scenario
+from dct_drake.trial import simulate_trial
+from dct_drake.work_cell import add_work_cell
+
+CAP = np.pi / 3
+
+
+def test_the_path_clock_scales_time_and_velocity():
+    path = MinJerkPath(np.array([np.zeros(7), np.full(7, 0.5)]), CAP)
+    plan = _PlanState(q_hold=np.zeros(7), t_exec=1.0, path=path, t_clock=1.0)
+    slowed = _PlanState(q_hold=np.zeros(7), t_exec=1.0, path=path, clock_s=0.2,
+                        t_clock=1.2, rate=0.5)
+    # Before t_exec the arm holds; at rate 0.5, 0.2 s after t_clock the path is 0.1 s on.
+    np.testing.assert_array_equal(plan.state_at(0.5)[1], np.zeros(7))
+    q, v = slowed.state_at(1.4)
+    q_path, v_path = path.state(0.3)
+    np.testing.assert_allclose(q, q_path)
+    np.testing.assert_allclose(v, 0.5 * v_path)
+    end = path.end_time()
+    assert not plan.finished(1.0 + end - 1e-6) and plan.finished(1.0 + end + 1e-6)
+    assert not slowed.finished(1.0 + end + 1e-6)
+    assert slowed.finished(1.2 + 2 * (end - 0.2) + 1e-6)
+
+
+class _FixedPlanner:
+    """Always the same joint line (a stand-in for ``GlobalPlanner``)."""
+
+    def __init__(self, q_goal):
+        self.q_goal = q_goal
+        self.work = PlanningWork()
+
+    def plan(self, q_start, X_WGoal):
+        return np.array([q_start, self.q_goal])
+
+
+def _run_controller(*, tracked, v_measured, t_end=0.6):
+    """A GlobalPlanController planning a 1 rad move of joint 2 from the scenario's start,
+    with the measured arm state held at the start (``v_measured`` on joint 2)."""
+    scenario = load_scenario(scenarios_dir() / "translation.yaml")
+    cell = add_work_cell(DiagramBuilder(), scenario, plant_mode="dynamic")
+    plant = cell.plant
+    inputs = MethodInputs(scenario=scenario, plant=plant, model_instance=cell.model_instance,
+                          frame_E=plant.GetFrameByName(GRASP_FRAME, cell.model_instance))
+    q0 = np.asarray(scenario.robot.initial_q, dtype=float)
+    q_goal = q0.copy()
+    q_goal[1] += 1.0
+    controller = GlobalPlanController(
+        planner=_FixedPlanner(q_goal), period_s=0.01, max_joint_speed=CAP,
+        position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
+        charged_planning_time_s=0.0, plant=plant,
+        tracking_model=tracking_model(inputs) if tracked else None,
+    )
+    context = controller.CreateDefaultContext()
+    v = np.zeros(7)
+    v[1] = v_measured
+    controller.GetInputPort("robot_state").FixValue(context, np.concatenate([q0, v]))
+    controller.GetInputPort("X_WGoal").FixValue(context, RigidTransform())
+    controller.GetInputPort("V_WGoal").FixValue(context, np.zeros(6))
+    controller.GetInputPort("X_WE").FixValue(context, RigidTransform())
+    Simulator(controller, context).AdvanceTo(t_end)
+    plan = context.get_abstract_state(0).get_value()
+    return controller, context, plan
+
+
+def test_the_governor_slows_the_path_clock_when_the_arm_lags_at_speed():
+    # The measured arm stays at the start moving at 0.9 of the cap toward the goal: as the
+    # command runs ahead, the PD error would drive it past the cap, so the clock slows.
+    controller, context, plan = _run_controller(tracked=True, v_measured=0.9 * CAP)
+    assert controller.safety_counts(context)["tracking_governor"] > 0
+    assert plan.path_time(0.6) < 0.6 - 1e-6
+    free_controller, free_context, free_plan = _run_controller(tracked=False,
+                                                               v_measured=0.9 * CAP)
+    assert free_controller.safety_counts(free_context)["tracking_governor"] == 0
+    assert free_plan.path_time(0.6) == pytest.approx(0.6)
+
+
+def test_planning_time_is_charged_per_ik_solve_and_edge_check_reproducibly():
+    scenario = load_scenario(scenarios_dir() / "translation.yaml")
+    planner = GlobalPlanner(scenario)
+    q0 = np.asarray(scenario.robot.initial_q, dtype=float)
+    X_WGoal = planner.grasp_pose(q0).multiply(RigidTransform([0.0, 0.05, 0.0]))
+    assert planner.plan(q0, X_WGoal) is not None
+    first = planner.work
+    assert first.ik_solves >= 1 and first.edge_checks >= 1
+    assert first.charged_s() >= CHARGE_PER_IK_S + CHARGE_PER_EDGE_S
+    planner.plan(q0, X_WGoal)
+    assert planner.work == first
+
+
+def test_global_plan_keeps_the_measured_arm_within_the_cap_under_dropouts():
+    # Before the governor this trial reached 1.041 of the cap (47 plant-rate samples over 1 %).
+    base = load_scenario(scenarios_dir() / "mixed_disturbance.yaml",
+                         overrides="duration_s: 8.0")
+    scenario = apply_fault(base, "dropout_rate", 0.5)
+    result = simulate_trial(scenario, "global-plan", seed=0)
+    assert result.safety["measured_rate_hz"] == pytest.approx(1000.0)
+    assert result.safety["max_measured_speed_over_cap"] <= 1.0 + CAP_TOLERANCE
+    assert result.safety["measured_cap_violations"] == 0
+    assert result.safety["ticks"]["tracking_governor"] > 0
