@@ -80,7 +80,7 @@ def _run_controller(*, tracked, v_measured, t_end=0.6):
     controller.GetInputPort("V_WGoal").FixValue(context, np.zeros(6))
     controller.GetInputPort("X_WE").FixValue(context, RigidTransform())
     Simulator(controller, context).AdvanceTo(t_end)
-    plan = context.get_abstract_state(0).get_value()
+    plan = context.get_abstract_state(0).get_value().value
     return controller, context, plan
 
 

@@ -65,6 +65,7 @@ from dct_drake.systems.baselines import (
     pose_error_twist,
     rotation_from_vector,
 )
+from dct_drake.systems.shared_state import Shared
 
 CLEARANCE_M = 0.01
 IK_POSITION_TOLERANCE_M = 0.0005
@@ -400,7 +401,8 @@ class GlobalPlanController(LeafSystem):
         self._measured = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
         self._state = self.DeclareVectorInputPort("robot_state", 2 * self._nq)
         self._scale = self.DeclareVectorInputPort("velocity_scale", 1)
-        self._plan_index = self.DeclareAbstractState(Value(_PlanState(q_hold=np.zeros(self._nq))))
+        self._plan_index = self.DeclareAbstractState(
+            Value[object](Shared(_PlanState(q_hold=np.zeros(self._nq)))))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
         self.DeclareVectorOutputPort("desired_state", 2 * self._nq, self._calc_desired_state)
@@ -408,12 +410,12 @@ class GlobalPlanController(LeafSystem):
 
     def safety_counts(self, context):
         """Ticks per safety reason so far (only the tracking governor acts here)."""
-        plan = context.get_abstract_state(self._plan_index).get_value()
+        plan = context.get_abstract_state(self._plan_index).get_value().value
         return {"tracking_governor": int(plan.governed_ticks)}
 
     def _initialize(self, context, state):
         q = self._state.Eval(context)[: self._nq].copy()
-        state.get_mutable_abstract_state(self._plan_index).set_value(_PlanState(q_hold=q))
+        state.get_mutable_abstract_state(self._plan_index).set_value(Shared(_PlanState(q_hold=q)))
 
     def _needs_plan(self, plan, t, X_WGoal, context):
         if t < plan.t_exec:
@@ -444,7 +446,7 @@ class GlobalPlanController(LeafSystem):
 
     def _update(self, context, state):
         t = context.get_time()
-        plan = context.get_abstract_state(self._plan_index).get_value()
+        plan = context.get_abstract_state(self._plan_index).get_value().value
         X_WGoal = self._goal.Eval(context)
         if self._needs_plan(plan, t, X_WGoal, context):
             q_hold, _ = plan.state_at(t)
@@ -464,7 +466,7 @@ class GlobalPlanController(LeafSystem):
                     governed_ticks=plan.governed_ticks,
                 )
         state.get_mutable_abstract_state(self._plan_index).set_value(
-            self._govern(context, plan, t))
+            Shared(self._govern(context, plan, t)))
 
     def _govern(self, context, plan, t):
         """``plan`` with its clock restarted at t and the rate for the next tick."""
@@ -505,7 +507,7 @@ class GlobalPlanController(LeafSystem):
         return PLAN_RATES[int(np.argmin(excess))]
 
     def _commanded(self, context):
-        plan = context.get_abstract_state(self._plan_index).get_value()
+        plan = context.get_abstract_state(self._plan_index).get_value().value
         q, v = plan.state_at(context.get_time())
         return np.clip(q, self._lower, self._upper), np.clip(v, -self._cap, self._cap)
 

@@ -11,6 +11,7 @@ from pydrake.systems.framework import LeafSystem
 from dct_drake.goal_filter import GoalFilter
 from dct_drake.poses import coordinates_to_pose, pose_to_coordinates, rotation_from_vector
 from dct_drake.selector import select_control_point
+from dct_drake.systems.shared_state import Shared
 from dct_drake.time_scaling import choose_eta, coordinate_rate_to_twist, grasp_jacobian
 from dct_drake.trajectory import roll_generalized_trajectory
 
@@ -249,7 +250,7 @@ class GoalFilterSystem(LeafSystem):
         self._make_filter = make_filter if make_filter is not None else GoalFilter
         self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
         # (filter, last measured 3x4 matrix)
-        self._state_index = self.DeclareAbstractState(Value[object](None))
+        self._state_index = self.DeclareAbstractState(Value[object](Shared(None)))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._reset)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
         self.DeclareAbstractOutputPort(
@@ -259,15 +260,15 @@ class GoalFilterSystem(LeafSystem):
 
     def _reset(self, context, state):
         state.get_mutable_abstract_state(self._state_index).set_value(
-            (self._make_filter(), None)
+            Shared((self._make_filter(), None))
         )
 
     def filter(self, context):
         """The ``GoalFilter`` in ``context``."""
-        return context.get_abstract_state(self._state_index).get_value()[0]
+        return context.get_abstract_state(self._state_index).get_value().value[0]
 
     def _update(self, context, state):
-        goal_filter, last = context.get_abstract_state(self._state_index).get_value()
+        goal_filter, last = context.get_abstract_state(self._state_index).get_value().value
         X = self._goal_port.Eval(context)
         M = X.GetAsMatrix34()
         if last is not None and np.array_equal(M, last):
@@ -280,10 +281,10 @@ class GoalFilterSystem(LeafSystem):
             # Never before the last measurement (a frame delivered out of schedule).
             t_capture = max(t_capture, goal_filter.last_time)
         goal_filter.update(t_capture, X)
-        state.get_mutable_abstract_state(self._state_index).set_value((goal_filter, M))
+        state.get_mutable_abstract_state(self._state_index).set_value(Shared((goal_filter, M)))
 
     def _estimate(self, context):
-        goal_filter = context.get_abstract_state(self._state_index).get_value()[0]
+        goal_filter = context.get_abstract_state(self._state_index).get_value().value[0]
         return goal_filter.predict(context.get_time())
 
     def _calc_pose(self, context, output):

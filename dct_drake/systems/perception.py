@@ -12,6 +12,7 @@ from pydrake.systems.framework import LeafSystem
 from dct_drake.camera import CameraIntrinsics, CameraNoise, LearnedKeypointNoise, SimulatedCamera
 from dct_drake.measurement import GateReason, MeasurementGate, MeasurementGateParams
 from dct_drake.systems.goal import keypoint_permutation, resolve_symmetry
+from dct_drake.systems.shared_state import Shared
 
 from dct_drake.scenario import PERCEPTION_PROFILES
 
@@ -99,7 +100,7 @@ class CameraPerception(LeafSystem):
         self._keypoints_port = self.DeclareVectorInputPort("keypoints_W", self._p_TK.size)
         # The frames captured and not yet superseded: the newest delivered one and those
         # still in flight, oldest first.
-        self._frames_index = self.DeclareAbstractState(Value[object](()))
+        self._frames_index = self.DeclareAbstractState(Value[object](Shared(())))
         period = 1.0 / camera.scheduler.frame_rate_hz
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._capture)
         self.DeclareAbstractOutputPort("frame", lambda: Value[object](None), self._calc_frame)
@@ -116,7 +117,7 @@ class CameraPerception(LeafSystem):
     def _capture(self, context, state):
         t = context.get_time()
         p_WK = self._keypoints_port.Eval(context).reshape(-1, 3)
-        frames = context.get_abstract_state(self._frames_index).get_value()
+        frames = context.get_abstract_state(self._frames_index).get_value().value
         # The newest frame in state is the previous capture (the learned detector's AR(1)
         # error continues from it).
         frame = self._camera.capture(t, self._X_WC(context), p_WK, p_TK=self._p_TK,
@@ -124,11 +125,11 @@ class CameraPerception(LeafSystem):
         delivered = [f for f in frames if f.t_delivery <= t]
         pending = [f for f in frames if f.t_delivery > t]
         kept = tuple(delivered[-1:] + pending + [frame])
-        state.get_mutable_abstract_state(self._frames_index).set_value(kept)
+        state.get_mutable_abstract_state(self._frames_index).set_value(Shared(kept))
 
     def _calc_frame(self, context, output):
         t = context.get_time()
-        frames = context.get_abstract_state(self._frames_index).get_value()
+        frames = context.get_abstract_state(self._frames_index).get_value().value
         delivered = [f for f in frames if f.t_delivery <= t]
         output.set_value(delivered[-1] if delivered else None)
 
@@ -175,7 +176,7 @@ class TargetEstimator(LeafSystem):
         self._frame_port = self.DeclareAbstractInputPort("frame", Value[object](None))
         self._gripper_port = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
         # (gate, start time, index of the last frame given to the gate)
-        self._state_index = self.DeclareAbstractState(Value[object](None))
+        self._state_index = self.DeclareAbstractState(Value[object](Shared(None)))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._reset)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
         self.DeclareAbstractOutputPort(
@@ -188,24 +189,25 @@ class TargetEstimator(LeafSystem):
     def _reset(self, context, state):
         # The gate keeps its history across ticks: a fresh one per simulation.
         value = (MeasurementGate(self._gate_params), context.get_time(), None)
-        state.get_mutable_abstract_state(self._state_index).set_value(value)
+        state.get_mutable_abstract_state(self._state_index).set_value(Shared(value))
 
     def gate(self, context):
         """The ``MeasurementGate`` in ``context`` (its counts say what was rejected, why)."""
-        return context.get_abstract_state(self._state_index).get_value()[0]
+        return context.get_abstract_state(self._state_index).get_value().value[0]
 
     def _update(self, context, state):
-        gate, start_time, last_index = context.get_abstract_state(self._state_index).get_value()
+        gate, start_time, last_index = context.get_abstract_state(
+            self._state_index).get_value().value
         frame = self._frame_port.Eval(context)
         if frame is not None and frame.index != last_index:
             gate = copy.deepcopy(gate)
             gate.update_frame(context.get_time(), frame)
             state.get_mutable_abstract_state(self._state_index).set_value(
-                (gate, start_time, frame.index)
+                Shared((gate, start_time, frame.index))
             )
 
     def _time_since_valid(self, context):
-        gate, start_time, _ = context.get_abstract_state(self._state_index).get_value()
+        gate, start_time, _ = context.get_abstract_state(self._state_index).get_value().value
         if gate.last is None:
             return context.get_time() - start_time
         return gate.time_since_valid(context.get_time())
