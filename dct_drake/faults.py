@@ -24,6 +24,8 @@ import sys
 import time
 import traceback
 
+from dct_drake.validation import Bound, InputError, Rule, check_output_dir, check_table
+
 CARTESIAN_SPEED_LIMIT_M_S = 0.5
 """The Gen3's Cartesian linear speed limit (m/s, ``dct_drake.models``)."""
 
@@ -412,40 +414,42 @@ def add_faults_arguments(parser):
     parser.add_argument("--workers", type=int, default=None, help="worker processes (0: none)")
 
 
+MAX_WORKERS = 64
+
+
+def _check_workers(args):
+    if args.workers is not None and not 0 <= args.workers <= MAX_WORKERS:
+        return "workers", f"{args.workers} is out of range; allowed [0, {MAX_WORKERS}]"
+    return None
+
+
+FAULTS_RANGES = [
+    Bound("attempts", 1, 100, integer=True, why="seeds per level"),
+    Bound("duration", 0.1, 60.0, "s", why="simulated time per trial"),
+    Rule("workers", _check_workers, f"[0, {MAX_WORKERS}], or omitted"),
+]
+"""The ``faults`` flags' ranges (checked before any trial runs)."""
+
+
 def faults_main(args):
     """``dct-drake faults``: runs the matrix, prints the totals; exit 0 when the matrix ran
     clean (no NaN, no cap violation, no error), 1 otherwise, 2 on bad input."""
     from dct_drake.bench import BenchError, parse_methods
     from dct_drake.models import scenarios_dir
+    from dct_drake.scenario import load_scenario
 
+    def fail(field, problem):
+        raise InputError(f"--{field}: {problem}")
+
+    scenario = args.scenario or scenarios_dir() / DEFAULT_SCENARIO
     try:
         methods = parse_methods(args.methods)
-    except BenchError as e:
-        print(f"dct-drake faults: {e}", file=sys.stderr)
-        return 2
-    scenario = args.scenario or scenarios_dir() / DEFAULT_SCENARIO
-    if not Path(scenario).is_file():
-        print(f"dct-drake faults: --scenario: {scenario}: file not found", file=sys.stderr)
-        return 2
-    if not 1 <= args.attempts <= 100:
-        print(f"dct-drake faults: --attempts: ({args.attempts}) is out of range; allowed "
-              "[1, 100]", file=sys.stderr)
-        return 2
-    if not 0.1 <= args.duration <= 60.0:
-        print(f"dct-drake faults: --duration: ({args.duration}) is out of range; allowed "
-              "[0.1, 60] s", file=sys.stderr)
-        return 2
-    if args.workers is not None and not 0 <= args.workers <= 64:
-        print(f"dct-drake faults: --workers: ({args.workers}) is out of range; allowed "
-              "[0, 64]", file=sys.stderr)
-        return 2
-    from dct_drake.scenario import load_scenario
-    from dct_drake.validation import InputError, check_output_dir
-
-    try:
+        check_table(args, FAULTS_RANGES, fail)
+        if not Path(scenario).is_file():
+            fail("scenario", f"{scenario}: file not found")
         load_scenario(scenario)  # A bad base scenario is refused before any trial.
         check_output_dir("--out", args.out)
-    except InputError as e:
+    except (BenchError, InputError) as e:
         print(f"dct-drake faults: {e}", file=sys.stderr)
         return 2
     axes = QUICK_AXES if args.quick else FAULT_AXES

@@ -25,8 +25,9 @@ def twist_scale(V, *, max_linear=CARTESIAN_LINEAR_SPEED_LIMIT,
 def saturate_twist(V, *, max_linear=CARTESIAN_LINEAR_SPEED_LIMIT,
                    max_angular=CARTESIAN_ANGULAR_SPEED_LIMIT):
     """``V = [w; v]`` scaled by ``twist_scale``: both parts within their limits, the
-    direction of the whole twist unchanged. A non-finite twist becomes zero (no motion)."""
+    direction of the whole twist unchanged. A non-finite twist is passed on as it is: the
+    differential-IK commander halts on it and counts it (``SafetyReason.STALE_INPUT``)."""
     V = np.array(V, dtype=float).reshape(6)
     if not np.all(np.isfinite(V)):
-        return np.zeros(6)
+        return V
     return V * twist_scale(V, max_linear=max_linear, max_angular=max_angular)

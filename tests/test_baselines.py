@@ -59,7 +59,8 @@ def test_saturate_twist_scales_the_whole_twist_by_one_factor_keeping_its_directi
     np.testing.assert_allclose(V, [0.0, 0.5, 0.0, 0.0, 0.0, 0.5])
     # Within limits: unchanged; non-finite: no motion.
     np.testing.assert_array_equal(saturate_twist([0.1, 0, 0, 0, 0.1, 0]), [0.1, 0, 0, 0, 0.1, 0])
-    np.testing.assert_array_equal(saturate_twist([np.nan, 0, 0, 0, 0, 0]), np.zeros(6))
+    # Left for the commander to halt on (and count), not hidden as a zero twist.
+    assert np.isnan(saturate_twist([np.nan, 0, 0, 0, 0, 0])[0])
 
 
 def test_every_method_saturates_with_the_one_shared_rule():
@@ -192,6 +193,24 @@ def test_min_jerk_timing_peaks_at_the_joint_speed_cap():
                                waypoints[1], atol=1e-12)
 
 
+def test_min_jerk_timing_keeps_a_short_step_within_the_acceleration_bound():
+    cap, a_max = 1.0, 8.0
+    short = np.array([[0.0, 0.0], [0.05, -0.02]])
+    long = np.array([[0.0, 0.0], [1.0, 0.5]])
+    for waypoints in (short, long):
+        durations = min_jerk_durations(waypoints, cap, a_max)
+        t = np.linspace(0.0, durations.sum(), 4001)
+        v = np.array([min_jerk_state(waypoints, durations, ti)[1] for ti in t])
+        a = np.diff(v, axis=0) / np.diff(t)[:, None]
+        assert np.abs(a).max() <= a_max * (1 + 1e-3) and np.abs(v).max() <= cap + 1e-12
+    # The short step peaks at the acceleration bound (0.19 s, not the cap's 0.09 s); the long
+    # one keeps its speed-limited timing.
+    assert min_jerk_durations(short, cap, a_max)[0] == pytest.approx(
+        np.sqrt(10 / np.sqrt(3) * 0.05 / a_max))
+    np.testing.assert_allclose(min_jerk_durations(long, cap, a_max),
+                               min_jerk_durations(long, cap))
+
+
 def test_global_planner_goes_around_the_wall_of_obstacle_arc():
     scenario = _scenario("obstacle_arc")
     planner = GlobalPlanner(scenario)
@@ -221,3 +240,33 @@ def test_baseline_converges_on_a_static_target_within_the_speed_cap(method):
     cap = scenario.robot.max_joint_speed
     assert np.abs(log.v_commanded).max() <= cap * (1 + 1e-9)
     assert not result.metrics.collision
+
+
+def test_a_non_finite_goal_reaches_the_commander_as_a_non_finite_twist():
+    """The laws pass a NaN on (the commander halts on it and counts it, see test_safety);
+    the predictive QP, which keeps its last twist, starts again from rest after one."""
+    from pydrake.systems.analysis import Simulator
+
+    from dct_drake.systems.baselines import PredictiveController
+    from dct_drake.systems.control_laws import PoseVelocityController
+
+    X_nan = RigidTransform([np.nan, 0.0, 0.0])
+    law = PoseVelocityController(dt=0.01)
+    context = law.CreateDefaultContext()
+    law.GetInputPort("X_WE").FixValue(context, RigidTransform())
+    law.GetInputPort("X_WE_desired").FixValue(context, X_nan)
+    assert not np.all(np.isfinite(law.get_output_port().Eval(context)))
+
+    predictive = PredictiveController(qp=make_horizon_qp(0.01), period_s=0.01)
+    simulator = Simulator(predictive)
+    context = simulator.get_mutable_context()
+    predictive.GetInputPort("X_WE").FixValue(context, RigidTransform())
+    predictive.GetInputPort("V_WGoal").FixValue(context, np.zeros(6))
+    goal = predictive.GetInputPort("X_WGoal").FixValue(context, X_nan)
+    simulator.AdvanceTo(0.015)
+    assert not np.all(np.isfinite(predictive.get_output_port().Eval(context)))
+    np.testing.assert_array_equal(context.get_discrete_state(0).get_value(), np.zeros(6))
+    goal.GetMutableData().set_value(RigidTransform([0.05, 0.0, 0.0]))
+    simulator.AdvanceTo(0.025)
+    V = predictive.get_output_port().Eval(context)
+    assert np.all(np.isfinite(V)) and V[3] > 0.0

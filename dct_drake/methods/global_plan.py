@@ -20,9 +20,10 @@ separate planning model (the work cell and the scenario's obstacles in a Drake
    goal pose raised by 0.10 or 0.20 m. If none is free, the first of ``RANDOM_VIAS`` random
    configurations about the joint-space midpoint (fixed seed) with free edges;
 3. timing: each segment is a minimum-jerk blend (at rest at its ends, so the arm stops at a
-   via point), its duration chosen so that the fastest joint peaks at
-   ``PLAN_SPEED_FRACTION`` of the joint speed cap. Joint-space lines between configurations
-   within the position limits stay within them (and are clipped again as a hard promise).
+   via point), its duration chosen so that the fastest joint peaks at the joint speed cap,
+   or at the commander's acceleration bound (8 rad/s^2, the twist methods' bound) for a
+   short step. Joint-space lines between configurations within the position limits stay
+   within them (and are clipped again as a hard promise).
 
 The trajectory is sent as ``desired_state`` directly (no differential IK: that would not
 follow the planned, collision-checked joint path), with ``commanded_velocity`` its
@@ -60,6 +61,7 @@ from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from dct_drake import models, safety
+from dct_drake.methods.common import MAX_JOINT_ACCELERATION
 from dct_drake.systems.baselines import (
     GoalVelocityEstimator,
     pose_error_twist,
@@ -84,15 +86,10 @@ ARRIVAL_ANGLE_RAD = np.deg2rad(1.0)
 MAX_PREDICTION_S = 1.0
 FILTER_ALPHA = 0.3
 MIN_SEGMENT_S = 0.05
-# Peak of the minimum-jerk blend's derivative: max d/dtau (10 tau^3 - 15 tau^4 + 6 tau^5).
+# Peaks of the minimum-jerk blend's first and second derivatives: max d/dtau and
+# max d^2/dtau^2 of 10 tau^3 - 15 tau^4 + 6 tau^5 (at tau = 1/2 and 1/2 -+ sqrt(3)/6).
 _MIN_JERK_PEAK = 1.875
-PLAN_SPEED_FRACTION = 0.97
-"""The plans are timed for this fraction of the joint cap. The tracking governor predicts the
-arm under a held command, and a minimum-jerk plan's speed still rises over the prediction's
-horizon: timed for the full cap, the PD-tracked arm overshot it by 1.8 % on ``dct-drake
-faults``'s 50 % dropout trial with the governor on (0.992 of the cap at this fraction)."""
-
-
+_MIN_JERK_ACCELERATION_PEAK = 10.0 / np.sqrt(3.0)
 def _build_planning_model(scenario):
     # Imported here: dct_drake.diagram imports the method registry, which imports this module.
     from dct_drake.work_cell import add_obstacles
@@ -256,10 +253,15 @@ class GlobalPlanner:
         return None
 
 
-def min_jerk_durations(waypoints, max_joint_speed):
-    """Segment durations (s) at which the fastest joint of each blend peaks at the cap."""
+def min_jerk_durations(waypoints, max_joint_speed, max_joint_acceleration=None):
+    """Segment durations (s) at which the fastest joint of each blend peaks at the speed cap,
+    or at ``max_joint_acceleration`` (rad/s^2) when a short step would otherwise be faster."""
     steps = np.abs(np.diff(np.asarray(waypoints, dtype=float), axis=0)).max(axis=1)
-    return np.maximum(_MIN_JERK_PEAK * steps / max_joint_speed, MIN_SEGMENT_S)
+    durations = np.maximum(_MIN_JERK_PEAK * steps / max_joint_speed, MIN_SEGMENT_S)
+    if max_joint_acceleration is not None:
+        durations = np.maximum(
+            durations, np.sqrt(_MIN_JERK_ACCELERATION_PEAK * steps / max_joint_acceleration))
+    return durations
 
 
 def min_jerk_state(waypoints, durations, t):
@@ -288,11 +290,13 @@ def _deviation(X_a, X_b):
 
 
 class MinJerkPath:
-    """A polyline of joint waypoints timed as minimum-jerk blends for ``max_joint_speed``."""
+    """A polyline of joint waypoints timed as minimum-jerk blends for ``max_joint_speed`` and
+    the commander's joint acceleration bound (the twist methods' bound, 8 rad/s^2)."""
 
     def __init__(self, waypoints, max_joint_speed):
         self._waypoints = np.asarray(waypoints, dtype=float)
-        self._durations = min_jerk_durations(self._waypoints, max_joint_speed)
+        self._durations = min_jerk_durations(self._waypoints, max_joint_speed,
+                                             MAX_JOINT_ACCELERATION)
 
     def end_time(self):
         return float(np.sum(self._durations))
@@ -442,7 +446,7 @@ class GlobalPlanController(LeafSystem):
                    else float(self._charged))
         if waypoints is None:
             return None, charged
-        return MinJerkPath(waypoints, PLAN_SPEED_FRACTION * self._cap), charged
+        return MinJerkPath(waypoints, self._cap), charged
 
     def _update(self, context, state):
         t = context.get_time()
@@ -461,7 +465,9 @@ class GlobalPlanController(LeafSystem):
             else:
                 plan = _PlanState(
                     q_hold=q_hold, t_exec=t + charged, path=path, t_plan=t,
-                    X_WGoal_planned=X_WGoal, V_WGoal_planned=V_WGoal, horizon_s=horizon,
+                    # A copy: the input port's value changes under a shared state.
+                    X_WGoal_planned=RigidTransform(X_WGoal), V_WGoal_planned=V_WGoal,
+                    horizon_s=horizon,
                     last_total_s=charged + path.end_time(), t_clock=t + charged,
                     governed_ticks=plan.governed_ticks,
                 )

@@ -470,12 +470,17 @@ class PredictiveController(LeafSystem):
     def _command(self, context):
         V_prev = context.get_discrete_state(self._state_index).get_value()
         e_0 = pose_error_twist(self._measured.Eval(context), self._goal.Eval(context))
-        V = self._qp.solve(e_0, self._goal_velocity.Eval(context), V_prev)
+        V_WGoal = self._goal_velocity.Eval(context)
+        if not (np.all(np.isfinite(e_0)) and np.all(np.isfinite(V_WGoal))):
+            return np.full(6, np.nan)  # no QP on a non-finite goal: the commander halts
+        V = self._qp.solve(e_0, V_WGoal, V_prev)
         return saturate_twist(self._qp.clip(V[0], V_prev))
 
     def _calc_velocity(self, context, output):
         output.SetFromVector(self._command(context))
 
     def _update(self, context, discrete_state):
-        # Cached: the commander evaluated the same output at this tick.
-        discrete_state.set_value(self._state_index, self._output.Eval(context))
+        # Cached: the commander evaluated the same output at this tick. After a non-finite
+        # twist (the commander halts on it) the QP starts again from rest.
+        V = self._output.Eval(context)
+        discrete_state.set_value(self._state_index, V if np.all(np.isfinite(V)) else np.zeros(6))

@@ -8,7 +8,9 @@ class Shared:
     pydrake deep-copies a Python payload whenever the Simulator copies the state, twice per
     unrestricted update event whether or not the handler changes it; for a measurement gate
     or a goal filter that copy cost more than the handler itself. A payload that is never
-    changed in place can be shared, so ``Shared`` copies as itself.
+    changed in place can be shared, so ``Shared`` copies as itself. Nor may it hold a value
+    evaluated from a port (``Eval`` of an abstract port returns the port's own object, which
+    changes with the input): store a copy of it.
     """
 
     __slots__ = ("value",)
