@@ -25,6 +25,12 @@ from dct_drake.systems.perception import (
 )
 from dct_drake.systems.sensing import CollisionMonitor, FramePoseSensor
 from dct_drake.systems.target import TargetMotionSource
+from dct_drake.obstacles import moving_obstacle_motions
+from dct_drake.systems.obstacles import (
+    COUPLED_BODIES,
+    MovingObstacleSource,
+    ObstacleClearanceMonitor,
+)
 from dct_drake.target_motion import randomized_motion
 from dct_drake.work_cell import (  # noqa: F401 (re-exported for callers of diagram)
     PD_GAINS,
@@ -168,6 +174,16 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
     builder.Connect(
         target.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(target.source_id)
     )
+    moving = moving_obstacle_motions(scenario.obstacles, seed)
+    moving_source = None
+    if moving:
+        moving_source = builder.AddNamedSystem(
+            "moving_obstacles", MovingObstacleSource(motions=moving, scene_graph=scene_graph)
+        )
+        builder.Connect(
+            moving_source.GetOutputPort("geometry_pose"),
+            scene_graph.get_source_pose_port(moving_source.source_id),
+        )
     goal = builder.AddNamedSystem(
         "grasp_goal", GraspGoal(X_TG=scenario.grasp_offset.GetDeterministicValue())
     )
@@ -208,6 +224,39 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
             GeometrySet(target.geometry_id), GeometrySet(robot_ids + environment_ids)
         )
     )
+    if moving_source is not None:
+        # As the target: out of the plant's contact, watched by pair queries.
+        moving_ids = GeometrySet(moving_source.geometry_ids)
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration()
+            .ExcludeWithin(moving_ids)
+            .ExcludeBetween(
+                moving_ids, GeometrySet(robot_ids + environment_ids + [target.geometry_id])
+            )
+        )
+    obstacle_monitor = None
+    if scenario.obstacles:
+        obstacle_monitor = builder.AddNamedSystem(
+            "obstacle_clearance_monitor",
+            ObstacleClearanceMonitor(
+                robot_ids=robot_ids,
+                static_ids=plant.GetCollisionGeometriesForBody(plant.world_body()),
+                moving_motions={} if moving_source is None else moving_source.motions,
+                coupled_ids=[
+                    geometry_id
+                    for name in COUPLED_BODIES
+                    for geometry_id in plant.GetCollisionGeometriesForBody(
+                        plant.GetBodyByName(name, gen3))
+                ],
+            ),
+        )
+        builder.Connect(scene_graph.get_query_output_port(), obstacle_monitor.get_input_port())
+        if moving_source is not None and controller.HasInputPort("obstacle_distance"):
+            builder.Connect(obstacle_monitor.GetOutputPort("closest_moving"),
+                            controller.GetInputPort("obstacle_distance"))
+        if moving_source is not None and controller.HasInputPort("obstacle_report"):
+            builder.Connect(obstacle_monitor.GetOutputPort("report"),
+                            controller.GetInputPort("obstacle_report"))
     gripper_ids = [
         geometry_id
         for name in models.GRIPPER_BODIES
@@ -237,6 +286,10 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
         log_ports["X_WGoal_perceived"] = perception.X_WGoal_vector
     if controller.HasOutputPort("control_point"):
         log_ports["control_point"] = controller.GetOutputPort("control_point")
+    if obstacle_monitor is not None:
+        log_ports["obstacle_clearance"] = obstacle_monitor.GetOutputPort("clearance")
+    if controller.HasOutputPort("obstacle_coupling"):
+        log_ports["obstacle_coupling"] = controller.GetOutputPort("obstacle_coupling")
     loggers = {}
     for name, port in log_ports.items():
         loggers[name] = LogVectorOutput(port, builder, publish_period=period)

@@ -69,6 +69,8 @@ Definitions (the README quotes these):
   (position error ``<= position_tolerance_m`` and APE ``<= orientation_tolerance``): fingers
   closing around the box at the grasp pose are a grasp, anything else pushes the target.
   ``min_target_clearance_mm`` is the smallest of both distances over the log (mm).
+- ``min_obstacle_distance_m``: the smallest signed distance of the arm or gripper to any
+  obstacle, static or moving, over the log (m; SceneGraph pair queries at the control rate).
 - ``collision``: ``environment_collision`` (any flag of the logged robot-environment
   penetration set) or ``target_contact``.
 - ``success``: settled (``duration_s`` finite, and held for at least ``min_hold_s``), the grasp
@@ -326,6 +328,9 @@ class TrialLog:
     target, shape (n,), at the samples ``t``; +inf without a target."""
     arm_target_distance: np.ndarray | None = None
     """The same for the arm's other geometries, shape (n,)."""
+    obstacle_distance: np.ndarray | None = None
+    """Smallest signed distance (m, negative inside) of the arm or gripper to any obstacle,
+    static or moving, shape (n,); +inf without obstacles."""
     wall_time_s: float | None = None
     """Wall-clock time the simulation took (s)."""
 
@@ -355,7 +360,7 @@ class TrialLog:
                 if array.size == 0:
                     raise ValueError(f"TrialLog.{name}: no samples")
                 setattr(self, name, array)
-        for name in ("gripper_target_distance", "arm_target_distance"):
+        for name in ("gripper_target_distance", "arm_target_distance", "obstacle_distance"):
             value = getattr(self, name)
             if value is not None:
                 array = _check_array(name, value, (n,))
@@ -415,6 +420,9 @@ class TrialMetrics:
     min_target_clearance_mm: float | None = None
     """Smallest signed distance of the arm or gripper to the target (mm); None when not
     logged."""
+    min_obstacle_distance_m: float | None = None
+    """Smallest signed distance of the arm or gripper to any obstacle (m, negative:
+    penetration); None without obstacles or when not logged."""
     target_lost: bool
     max_joint_speed_rad_s: float | None = None
     """Max |commanded joint speed| (rad/s); None when not logged."""
@@ -545,6 +553,9 @@ def compute_metrics(
     )
     if min_target_clearance_mm is not None and not math.isfinite(min_target_clearance_mm):
         min_target_clearance_mm = None  # No target in the scene.
+    min_obstacle_distance_m = None
+    if log.obstacle_distance is not None and np.isfinite(np.min(log.obstacle_distance)):
+        min_obstacle_distance_m = float(np.min(log.obstacle_distance))
     environment_collision = bool(log.collision is not None and np.any(log.collision))
     collision = environment_collision or target_contact
     target_lost = bool(log.target_lost is not None and np.any(log.target_lost))
@@ -577,6 +588,7 @@ def compute_metrics(
         environment_collision=environment_collision,
         target_contact=target_contact,
         min_target_clearance_mm=min_target_clearance_mm,
+        min_obstacle_distance_m=min_obstacle_distance_m,
         target_lost=target_lost,
         max_joint_speed_rad_s=_max_abs(log.v_commanded),
         max_measured_joint_speed_rad_s=_max_abs(log.v_measured),

@@ -27,6 +27,9 @@ is the reference design; per control tick:
   Holding the previous command was predicted safe at the previous tick, so a safe step always
   exists (a reference governor).
 
+- **moving obstacles**: within ``ObstacleSlowdown.slowdown_m`` of the closest moving
+  obstacle, a motion toward it is slowed linearly with the clearance (``obstacle_speed_scale``).
+
 ``SafetyReason`` names what acted in a tick; the commander counts ticks per reason.
 """
 
@@ -60,9 +63,40 @@ class SafetyReason(enum.IntEnum):
     """The step was shortened so that the measured speed stays within the cap."""
     TARGET_LOST = 9
     """The perception side's velocity scale was below 1 (target lost: ramp to rest)."""
+    OBSTACLE_PROXIMITY = 10
+    """A moving obstacle was within ``ObstacleSlowdown.slowdown_m`` and the gripper moved
+    toward it: the command was slowed."""
 
 
 NUM_REASONS = len(SafetyReason)
+
+
+@dc.dataclass(frozen=True, kw_only=True)
+class ObstacleSlowdown:
+    """Speed and separation monitoring for moving obstacles (the idea of ISO/TS 15066): the
+    closer the nearest moving obstacle, the slower the arm may move toward it."""
+
+    slowdown_m: float = 0.03
+    """Below this clearance (m) a motion toward the obstacle is slowed."""
+    stop_m: float = 0.005
+    """At or below this clearance (m) the slowdown reaches ``min_scale``."""
+    min_scale: float = 0.0
+    """The factor at ``stop_m``."""
+
+
+def obstacle_speed_scale(distance, n_W, v_WE, params):
+    """The factor in [min_scale, 1] for a command whose grasp-frame linear velocity is
+    ``v_WE`` (m/s) with the closest moving obstacle at signed ``distance`` (m) along the unit
+    normal ``n_W`` (obstacle -> robot): 1 when farther than ``slowdown_m`` or when moving away
+    from it (so the arm can always back off), linear down to ``min_scale`` at ``stop_m``. The
+    gripper's velocity stands in for the closest point's (an approximation for arm links)."""
+    if not np.isfinite(distance) or distance >= params.slowdown_m:
+        return 1.0
+    toward = -float(np.asarray(n_W, dtype=float) @ np.asarray(v_WE, dtype=float))
+    if not toward > 0.0:
+        return 1.0
+    ramp = (distance - params.stop_m) / (params.slowdown_m - params.stop_m)
+    return float(np.clip(ramp, params.min_scale, 1.0))
 
 
 @dc.dataclass(frozen=True, kw_only=True)

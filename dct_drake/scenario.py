@@ -181,6 +181,11 @@ class ObstacleConfig:
     """Box edge lengths (m)."""
     pose: Transform = dc.field(default_factory=Transform)
     """X_WO of the box centre."""
+    motion: typing.List[MotionSegment] = dc.field(default_factory=list)
+    """Superposed motion segments, as the target's (``dct_drake.target_motion``), about the
+    box centre; empty (the default): a static box welded to the world."""
+    randomization: MotionRandomization = dc.field(default_factory=MotionRandomization)
+    """Per-attempt variation of ``motion`` (``dct_drake.obstacles``), its own draws."""
 
 
 @dc.dataclass(kw_only=True)
@@ -264,6 +269,10 @@ class DctTrackerConfig:
     paper's position-only distance. 0.1 m/rad (method ``dct-se3-rule``) counts 10 degrees as
     17 mm; measured, it was slower on mixed_disturbance and lost the target on obstacle_arc
     (it advances the point along the early wrist turn while the position still climbs)."""
+    obstacle_coupling: bool = True
+    """Add the obstacle coupling term (``dct_drake.obstacle_coupling``) to the control point
+    for the scenario's moving obstacles; False (method ``dct-no-coupling``): none. Static
+    obstacles are left to the demonstration's shape, as before."""
 
 PLANT_MODES = ("dynamic", "kinematic")
 
@@ -1025,12 +1034,43 @@ def _check_obstacle_name(o):
     return None
 
 
+def _check_obstacle_path(o, duration_s, control_rate_hz):
+    """A moving obstacle's centre stays in the work cell over the trial, at both ends of its
+    speed randomization and its largest start offset (positions at the control rate)."""
+    if not o.motion:
+        return None
+    from dct_drake.target_motion import TargetMotion, _scaled_segment
+
+    X_WO = o.pose.GetDeterministicValue()
+    times = np.arange(0.0, duration_s + 1.0 / control_rate_hz, 1.0 / control_rate_hz)
+    r = o.randomization
+    w = WORKSPACE_HALF_WIDTH_M
+    for scale in sorted({1.0 - r.speed_scale, 1.0 + r.speed_scale}):
+        motion = TargetMotion(X_WO, [_scaled_segment(m, scale, 0.0) for m in o.motion])
+        p = motion.positions(times)
+        margin = r.initial_offset_m
+        outside = (np.any(np.abs(p[:, :2]) + margin > w, axis=1)) | (np.abs(p[:, 2]) > w)
+        if np.any(outside):
+            k = int(np.argmax(outside))
+            return "motion", (
+                f"moves the obstacle to {show(np.round(p[k], 3))} m at t = {times[k]:.2f} s "
+                f"(speed scale {scale:g}, start offset up to {margin:g} m); allowed abs(x), "
+                f"abs(y), abs(z) <= {w:g} m (the work cell)")
+    return None
+
+
 OBSTACLE_RANGES = [
     Rule("name", _check_obstacle_name, "1-80 of `A-Z a-z 0-9 _ . -`, unique",
          "it names the geometry (Drake trims spaces, so 'a' and 'a ' would clash)"),
     Bound("size", 0.001, 2.0, "m", shape=(3,)),
     Rule("pose", lambda o: _in_workspace("pose.translation", _pose_translation(o.pose)),
          f"abs(x), abs(y), abs(z) <= {WORKSPACE_HALF_WIDTH_M:g} m", "in the work cell"),
+    _count("motion", MAX_MOTION_SEGMENTS),
+    Bound("randomization.speed_scale", 0.0, 1.0, hi_open=True,
+          why="as the target's: 1 could stop or reverse a segment"),
+    Bound("randomization.time_shift_s", 0.0, 10.0, "s", why="within a trial"),
+    Bound("randomization.initial_offset_m", 0.0, 0.2, "m", why="as the target's"),
+    Bound("randomization.initial_yaw_deg", 0.0, 180.0, "deg", why="half a turn"),
 ]
 
 _WINDOW_RANGES = [Bound("t_start", **_TIMES), Bound("t_end", **_TIMES),
@@ -1091,6 +1131,12 @@ def _validate(s, fail):
         if not obstacle.name:
             fail(f"obstacles[{i}].name", "must not be empty")
         check_table(obstacle, OBSTACLE_RANGES, fail, f"obstacles[{i}].")
+        for j, segment in enumerate(obstacle.motion):
+            check_table(segment, SEGMENT_RANGES[type(segment)], fail,
+                        f"obstacles[{i}].motion[{j}].")
+        problem = _check_obstacle_path(obstacle, s.duration_s, s.control_rate_hz)
+        if problem:
+            fail(f"obstacles[{i}].{problem[0]}", problem[1])
         if obstacle.name in names:
             fail(f"obstacles[{i}].name", f"{show(obstacle.name)} is used twice")
         names.add(obstacle.name)

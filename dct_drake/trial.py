@@ -82,13 +82,18 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
         R_WGoal=R_WGoal,
         v_commanded=series["commanded_velocity"],
         v_measured=series["robot_state"][:, nq:],
-        collision=series["penetration"][:, 0] > 0.0,
+        collision=(series["penetration"][:, 0] > 0.0) | (
+            series["obstacle_clearance"][:, 0] > 0.0 if "obstacle_clearance" in series else False
+        ),
         target_lost=(
             series["perception_status"][:, 0] > 0.5 if "perception_status" in series else False
         ),
         wall_time_s=wall_time_s,
         gripper_target_distance=series["penetration"][:, 1],
         arm_target_distance=series["penetration"][:, 2],
+        obstacle_distance=(
+            series["obstacle_clearance"][:, 1] if "obstacle_clearance" in series else None
+        ),
     )
     metrics = compute_metrics(
         log,

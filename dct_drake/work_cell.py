@@ -75,11 +75,15 @@ class WorkCell:
     """The kinematic arm's LinearSystem (None in the dynamic mode)."""
 
 
-def add_obstacles(plant, obstacles):
+def add_obstacles(plant, obstacles, *, static_only=False):
     """Welds each scenario obstacle (``ObstacleConfig``) to the world as a box with collision
-    and visual geometry; returns the collision geometry ids."""
+    and visual geometry; returns the collision geometry ids. A moving obstacle (one with
+    ``motion``) is welded at its pose as written (the planners' snapshot of the world), or
+    left out with ``static_only`` (the trial moves it: ``dct_drake.systems.obstacles``)."""
     ids = []
     for obstacle in obstacles:
+        if static_only and obstacle.motion:
+            continue
         X_WO = obstacle.pose.GetDeterministicValue()
         shape = Box(*obstacle.size)
         ids.append(
@@ -154,7 +158,7 @@ def _load(plant, scenario):
     models.configure_parser(parser)
     models.load_workcell(plant, parser=parser)
     gen3 = plant.GetModelInstanceByName(models.GEN3_MODEL_NAME)
-    add_obstacles(plant, scenario.obstacles)
+    add_obstacles(plant, scenario.obstacles, static_only=True)
     return gen3
 
 

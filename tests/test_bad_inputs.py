@@ -253,6 +253,25 @@ SCENARIO_CASES = {
     "obstacle_twice": (dict(obstacles="[{name: w, pose: {translation: [0.3, 0.5, 0.1]}}, "
                                       "{name: w, pose: {translation: [0.3, -0.5, 0.1]}}]"),
                        "obstacles[1].name", "twice"),
+    # Moving obstacles (obstacles[].motion, .randomization).
+    "obstacle_motion_fast": (dict(obstacles="[{name: w, pose: {translation: [0.3, 0.5, 0.1]}, "
+                                            "motion: [!Translate {t_end: 1, velocity: [3, 0, 0]}]}]"),
+                             "obstacles[0].motion[0].velocity", "[0, 2] m/s"),
+    "obstacle_motion_window": (dict(obstacles="[{name: w, pose: {translation: [0.3, 0.5, 0.1]}, "
+                                              "motion: [!Sine {t_start: 2, t_end: 1}]}]"),
+                               "obstacles[0].motion[0].t_end", "t_end >= t_start"),
+    "obstacle_motion_leaves": (dict(obstacles="[{name: w, pose: {translation: [0.3, 0.5, 0.1]}, "
+                                              "motion: [!Translate {t_end: 5, velocity: [0, 1, 0]}]}]"),
+                               "obstacles[0].motion", "the work cell"),
+    "obstacle_motion_many": (dict(obstacles="[{name: w, pose: {translation: [0.3, 0.5, 0.1]}, "
+                                            "motion: [" + ", ".join(["!Step {t: 1}"] * 101)
+                                            + "]}]"),
+                             "obstacles[0].motion", "at most 100"),
+    "obstacle_randomization": (dict(obstacles="[{name: w, pose: {translation: [0.3, 0.5, 0.1]}, "
+                                              "randomization: {speed_scale: 1.0}}]"),
+                               "obstacles[0].randomization.speed_scale", "[0, 1)"),
+    "obstacle_coupling_type": (dict(dct_tracker="{obstacle_coupling: maybe}"),
+                               "dct_tracker.obstacle_coupling", ""),
     "tolerance_zero": (dict(success="{position_tolerance_m: 0}"),
                        "success.position_tolerance_m", "(0, 0.1] m"),
     "demonstration_missing": (dict(demonstration=None), "demonstration", "must name"),

@@ -61,6 +61,7 @@ def export_diff_ik(builder, diff_ik):
     ``X_WGoal`` input (when already exported) to the commander's workspace check."""
     builder.ExportInput(diff_ik.GetInputPort("robot_state"), "robot_state")
     builder.ExportInput(diff_ik.GetInputPort("velocity_scale"), "velocity_scale")
+    builder.ExportInput(diff_ik.GetInputPort("obstacle_distance"), "obstacle_distance")
     try:
         builder.ConnectInput("X_WGoal", diff_ik.GetInputPort("X_WGoal"))
     except RuntimeError:

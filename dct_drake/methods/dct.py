@@ -201,10 +201,17 @@ def _make_tracker(inputs, *, law="pose", **overrides):
             ),
         )
         builder.ExportInput(law.GetInputPort("keypoints_W"), "keypoints_W")
+    next_pose, next_twist = tracker.GetOutputPort("X_WNext"), tracker.GetOutputPort("V_WNext")
+    # The obstacle coupling (dct_drake.obstacle_coupling) on the control point, for moving
+    # obstacles only; the rule's point itself is not changed.
+    if config.obstacle_coupling and any(o.motion for o in scenario.obstacles):
+        from dct_drake.systems.obstacles import add_obstacle_coupling
+
+        next_pose, next_twist = add_obstacle_coupling(builder, scenario, next_pose, next_twist)
     if gain is not None:
-        builder.Connect(tracker.GetOutputPort("V_WNext"), law.GetInputPort("V_WE_feedforward"))
+        builder.Connect(next_twist, law.GetInputPort("V_WE_feedforward"))
     diff_ik = add_diff_ik(builder, inputs)
-    builder.Connect(tracker.GetOutputPort("X_WNext"), law.GetInputPort("X_WE_desired"))
+    builder.Connect(next_pose, law.GetInputPort("X_WE_desired"))
     builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
     builder.ExportInput(goal_input, "X_WGoal")
     builder.ExportInput(tracker.GetInputPort("X_WE"), "X_WE")
@@ -240,6 +247,11 @@ def make_dct_no_feedforward_controller(inputs):
 def make_dct_fixed_eta_controller(inputs):
     """Ablation: ``dct`` with the scenario's fixed eta."""
     return _make_tracker(inputs, time_optimal=False)
+
+
+def make_dct_no_coupling_controller(inputs):
+    """Ablation: ``dct`` without the obstacle coupling term."""
+    return _make_tracker(inputs, obstacle_coupling=False)
 
 
 SE3_RULE_WEIGHT = 0.1

@@ -24,6 +24,7 @@ METHOD_CATEGORIES = {
     "dct-no-feedforward": "ablation",
     "dct-fixed-eta": "ablation",
     "dct-se3-rule": "ablation",
+    "dct-no-coupling": "ablation",
     "ibvs": "feature-guided servoing",
     "pbvs": "pose servoing",
     "pbvs-ff": "pose servoing",

@@ -48,6 +48,7 @@ class DifferentialIkCommander(LeafSystem):
         - robot_state
         - velocity_scale (optional)
         - X_WGoal (optional)
+        - obstacle_distance (optional)
         output_ports:
         - commanded_velocity
         - safety_status
@@ -76,6 +77,9 @@ class DifferentialIkCommander(LeafSystem):
     (``safety_counts``). ``robot_state`` (the measured arm state) seeds q_k at initialization
     and feeds the governor. ``X_WGoal``, when connected, is checked against the workspace
     (``GOAL_OUTSIDE_WORKSPACE``; the barrier holds the gripper off such a goal).
+    ``obstacle_distance``, when connected, is ``[d, n_W]`` of the closest moving obstacle
+    (``ObstacleClearanceMonitor.closest_moving``): a motion toward it within
+    ``obstacle_slowdown.slowdown_m`` is slowed (``OBSTACLE_PROXIMITY``), before the step bounds.
     """
 
     def __init__(
@@ -92,8 +96,12 @@ class DifferentialIkCommander(LeafSystem):
         position_margin_rad=0.1,
         workspace=None,
         tracking_model=None,
+        obstacle_slowdown=None,
     ):
         super().__init__()
+        self._obstacle_slowdown = (
+            safety.ObstacleSlowdown() if obstacle_slowdown is None else obstacle_slowdown
+        )
         self._plant = plant
         self._frame_E = frame_E
         self._plant_context = plant.CreateDefaultContext()
@@ -136,6 +144,7 @@ class DifferentialIkCommander(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
         self._scale_port = self.DeclareVectorInputPort("velocity_scale", 1)
         self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
+        self._obstacle_port = self.DeclareVectorInputPort("obstacle_distance", 4)
         self._q_index = self.DeclareDiscreteState(nq)
         self._v_index = self.DeclareDiscreteState(nq)
         self._flags_index = self.DeclareDiscreteState(safety.NUM_REASONS)
@@ -246,6 +255,12 @@ class DifferentialIkCommander(LeafSystem):
                 p_WGoal, self._safety.workspace
             )
         v_target = self._target(q, v_prev, np.asarray(self._V_port.Eval(context)), flags)
+        if self._obstacle_port.HasValue(context) and np.any(v_target != 0.0):
+            d_n = np.asarray(self._obstacle_port.Eval(context), dtype=float)
+            v_WE = (self._jacobian(q) @ v_target)[3:]
+            factor = safety.obstacle_speed_scale(d_n[0], d_n[1:], v_WE, self._obstacle_slowdown)
+            flags[S.OBSTACLE_PROXIMITY] = factor < 1.0
+            v_target = factor * v_target
         if self._scale_port.HasValue(context):
             scale = float(self._scale_port.Eval(context)[0])
             scale = float(np.clip(scale, 0.0, 1.0)) if np.isfinite(scale) else 0.0

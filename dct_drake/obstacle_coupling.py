@@ -1,0 +1,178 @@
+"""The obstacle coupling term of the movement primitive, as numpy functions (no Diagram).
+
+A DMP's transformation system ``m x'' = k (g - x) - c x' + f(s)`` takes obstacles into
+account through an added acceleration, the *coupling term* ``C_t``:
+
+- **steering angle** (Hoffmann, Pastor, Park & Schaal, "Biologically-inspired dynamical
+  systems for movement generation: automatic real-time goal adaptation and obstacle
+  avoidance", ICRA 2009): ``C = gamma R v phi exp(-beta phi)``, with ``v`` the velocity of the
+  moving point relative to the obstacle, ``phi`` the angle between ``v`` and the direction from
+  the point to the obstacle, and ``R`` the rotation by +90 deg about ``(o - x) x v``: the
+  velocity is turned away from the obstacle, most for a point heading almost at it. The
+  original term ignores the distance; here it is weighted by ``exp(-d / steering_length_m)``
+  (``d`` the signed distance between the closest points), so that far obstacles do not steer,
+  and ``v`` is the *relative* velocity, so that an obstacle moving into a still point steers it.
+- **potential field** (Park, Hoffmann, Pastor & Schaal, "Movement reproduction and obstacle
+  avoidance with dynamic movement primitives and potential fields", Humanoids 2008; the static
+  potential is Khatib's FIRAS function): ``U = eta / 2 (1/d - 1/d0)^2`` for ``d < d0``, whose
+  negative gradient ``eta (1/d - 1/d0) / d^2 n`` pushes along the unit normal ``n`` from the
+  obstacle to the point.
+
+Both use the closest points of geometry pairs, as SceneGraph's signed-distance queries give
+them (``dct_drake.systems.obstacles``), one pair per (robot geometry, obstacle geometry).
+
+**Where it acts.** The DCT re-rolls its trajectory from the latched start every tick, so the
+coupling cannot live inside the rollout (it depends on where the arm really is). It is
+integrated as an offset ``delta`` of the control point through the primitive's own spring and
+damper, ``m delta'' = C - k delta - c delta'`` (``CouplingOffset``): the transformation system
+is linear in x, so the coupled system's response is the uncoupled trajectory plus this offset.
+The commanded reference is the control point plus ``delta``, its velocity plus ``delta'``.
+
+**The monotone rule.** The rule (``dct_drake.selector``) picks, on each new uncoupled
+trajectory, the first point closer to the goal than the last one; the coupling is added after
+the pick and never enters the rule's state. So the *nominal* control point still approaches the
+goal monotonically, while the *commanded* point may move away from it when an obstacle pushes:
+the coupling wins on the command (a collision costs more than a detour), the rule keeps the
+progress. When the obstacle is gone the spring pulls ``delta`` back to zero and the command
+rejoins the nominal point, which has kept advancing; the rule never stalls on a pushed point.
+Left out: the gripper's orientation (only its position is coupled) and an obstacle resting in
+front of the goal (a potential field's local minimum: the point stops at the equilibrium of
+the spring and the push).
+"""
+
+import dataclasses as dc
+
+import numpy as np
+
+
+@dc.dataclass(frozen=True, kw_only=True)
+class CouplingParams:
+    """Gains of the coupling term (SI units)."""
+
+    gamma: float = 300.0
+    """Steering gain (1/s): Hoffmann et al. use 1000 on their (time-scaled) DMP; ours moves at
+    up to 0.5 m/s, so 1000 saturated the term at a few cm."""
+    beta: float = 20.0 / np.pi
+    """Steering decay with the angle (1/rad), Hoffmann et al.'s value."""
+    steering_length_m: float = 0.04
+    """Distance scale of the steering weight exp(-d / steering_length_m) (m)."""
+    eta: float = 2e-3
+    """Potential-field gain (m^3/s^2): 1 cm inside a 10 cm influence it pushes 18 m/s^2."""
+    influence_m: float = 0.10
+    """d0: the potential field's influence distance (m); pairs farther are ignored."""
+    min_distance_m: float = 0.005
+    """Distances are floored at this (m): the field stays finite in contact."""
+    max_acceleration: float = 40.0
+    """Cap on the norm of the summed coupling acceleration (m/s^2)."""
+    max_offset_m: float = 0.15
+    """Cap on the norm of the offset delta (m)."""
+
+
+def steering_acceleration(v_rel, to_obstacle, distance, params):
+    """Hoffmann et al.'s steering term (m/s^2, (3,)) for a point moving at ``v_rel`` (m/s,
+    relative to the obstacle) with the obstacle in direction ``to_obstacle`` (any length),
+    weighted by ``exp(-distance / steering_length_m)``; zero without a defined angle."""
+    v = np.asarray(v_rel, dtype=float)
+    o = np.asarray(to_obstacle, dtype=float)
+    speed, length = np.linalg.norm(v), np.linalg.norm(o)
+    if speed < 1e-9 or length < 1e-12:
+        return np.zeros(3)
+    cos_phi = float(np.clip(o @ v / (length * speed), -1.0, 1.0))
+    phi = np.arccos(cos_phi)
+    axis = np.cross(o, v)
+    axis_norm = np.linalg.norm(axis)
+    if axis_norm < 1e-12:
+        if cos_phi < 0:
+            return np.zeros(3)  # heading straight away from the obstacle
+        # Heading straight at it: the angle is 0 and every side is as good; pick one
+        # perpendicular to v (a fixed choice, so the term stays deterministic).
+        helper = np.array([0.0, 0.0, 1.0]) if abs(v[2]) < 0.9 * speed else np.array([1.0, 0, 0])
+        axis = np.cross(helper, v)
+        axis_norm = np.linalg.norm(axis)
+    r = axis / axis_norm
+    # R v: v rotated by +90 deg about r (r is perpendicular to v).
+    Rv = np.cross(r, v)
+    weight = np.exp(-max(float(distance), 0.0) / params.steering_length_m)
+    return params.gamma * weight * phi * np.exp(-params.beta * phi) * Rv
+
+
+def potential_acceleration(distance, n_W, params):
+    """The potential field's push (m/s^2, (3,)) along ``n_W`` (unit, obstacle -> point) at
+    signed distance ``distance`` (m); zero beyond the influence distance."""
+    d0 = params.influence_m
+    if distance >= d0:
+        return np.zeros(3)
+    d = max(float(distance), params.min_distance_m)
+    magnitude = params.eta * (1.0 / d - 1.0 / d0) / d**2
+    return magnitude * np.asarray(n_W, dtype=float)
+
+
+@dc.dataclass(frozen=True)
+class ObstaclePair:
+    """The closest points of one robot geometry and one obstacle geometry (world, SI)."""
+
+    distance: float
+    """Signed distance (m), negative in penetration."""
+    p_WR: np.ndarray
+    """The robot's witness point."""
+    n_W: np.ndarray
+    """Unit normal from the obstacle to the robot."""
+    v_WO: np.ndarray
+    """Velocity of the obstacle's material point at its witness point (m/s)."""
+
+
+def coupling_acceleration(pairs, v_point, params):
+    """The summed coupling term (m/s^2, (3,)) on a point moving at ``v_point`` (m/s) from the
+    ``pairs`` (``ObstaclePair``) within the influence distance, its norm capped at
+    ``max_acceleration``."""
+    total = np.zeros(3)
+    for pair in pairs:
+        if not np.isfinite(pair.distance) or pair.distance >= params.influence_m:
+            continue
+        v_rel = np.asarray(v_point, dtype=float) - pair.v_WO
+        # The obstacle lies against the normal; the direction is what the angle needs.
+        total += steering_acceleration(v_rel, -pair.n_W, pair.distance, params)
+        total += potential_acceleration(pair.distance, pair.n_W, params)
+    norm = np.linalg.norm(total)
+    if not np.isfinite(norm):
+        return np.zeros(3)
+    if norm > params.max_acceleration:
+        total *= params.max_acceleration / norm
+    return total
+
+
+@dc.dataclass(kw_only=True)
+class CouplingOffset:
+    """The offset ``delta`` of the control point driven by the coupling term through the
+    primitive's spring and damper: ``m delta'' = C - k delta - c delta'`` (k, c, m of the
+    scenario's ``dct:``), integrated one control period at a time (semi-implicit Euler, in
+    substeps short enough for the primitive's stiffness and damping)."""
+
+    k: float
+    c: float
+    m: float
+    params: CouplingParams = dc.field(default_factory=CouplingParams)
+    delta: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
+    delta_dot: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
+
+    def step(self, C, dt):
+        """Advances by ``dt`` (s) under the coupling acceleration ``C`` (m/s^2); returns
+        ``(delta, delta_dot)`` after the step. ``delta`` is kept within ``max_offset_m``."""
+        C = np.asarray(C, dtype=float)
+        if not np.all(np.isfinite(C)):
+            C = np.zeros(3)
+        # Substeps keep the explicit part stable for stiff or light primitives.
+        rate = max(np.sqrt(self.k / self.m), self.c / self.m)
+        n = max(1, int(np.ceil(dt * rate / 0.5)))
+        h = dt / n
+        for _ in range(n):
+            a = (C - self.k * self.delta - self.c * self.delta_dot) / self.m
+            self.delta_dot = self.delta_dot + h * a
+            self.delta = self.delta + h * self.delta_dot
+        norm = np.linalg.norm(self.delta)
+        if norm > self.params.max_offset_m:
+            self.delta = self.delta * (self.params.max_offset_m / norm)
+            # No further speed outward at the cap.
+            u = self.delta / np.linalg.norm(self.delta)
+            self.delta_dot = self.delta_dot - max(float(self.delta_dot @ u), 0.0) * u
+        return self.delta.copy(), self.delta_dot.copy()

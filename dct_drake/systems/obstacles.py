@@ -1,0 +1,266 @@
+"""Moving obstacles as Drake systems: their geometry in SceneGraph, the robot's clearance to
+every obstacle, and the obstacle coupling of our control point."""
+
+import numpy as np
+
+from pydrake.common.value import Value
+from pydrake.geometry import (
+    Box,
+    FramePoseVector,
+    GeometryFrame,
+    GeometryInstance,
+    MakePhongIllustrationProperties,
+    ProximityProperties,
+    QueryObject,
+)
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+from dct_drake.obstacle_coupling import (
+    CouplingOffset,
+    CouplingParams,
+    ObstaclePair,
+    coupling_acceleration,
+)
+
+MOVING_OBSTACLE_RGBA = (0.25, 0.45, 0.85, 0.7)
+COUPLED_BODIES = (
+    "forearm_link", "spherical_wrist_1_link", "spherical_wrist_2_link", "bracelet_link",
+    "gripper_palm", "gripper_left_finger", "gripper_right_finger",
+)
+"""The robot bodies whose clearance to moving obstacles drives the coupling: the gripper and
+the links that move with it (the upper arm and the shoulder can hardly dodge by a gripper
+offset)."""
+
+
+class MovingObstacleSource(LeafSystem):
+    """Moves the scenario's moving obstacles (boxes) in SceneGraph.
+
+    .. pydrake_system::
+
+        name: MovingObstacleSource
+        output_ports:
+        - geometry_pose
+
+    One geometry frame per moving obstacle, its box with illustration and proximity roles
+    (seen in Meshcat, queried for distances). As for the target (``TargetMotionSource``),
+    SceneGraph pulls the poses at every plant step, so they are sampled every
+    ``geometry_period_s`` (default 10 ms) into state and served from there.
+    """
+
+    def __init__(self, *, motions, scene_graph, geometry_period_s=0.01,
+                 rgba=MOVING_OBSTACLE_RGBA):
+        """``motions``: ``[(ObstacleConfig, TargetMotion)]`` (``obstacles.moving_obstacle_motions``)."""
+        super().__init__()
+        self._source_id = scene_graph.RegisterSource("moving_obstacles")
+        self._frames = []
+        self._motions = {}
+        for obstacle, motion in motions:
+            frame_id = scene_graph.RegisterFrame(self._source_id, GeometryFrame(obstacle.name))
+            geometry = GeometryInstance(RigidTransform(), Box(*obstacle.size), obstacle.name)
+            geometry.set_illustration_properties(
+                MakePhongIllustrationProperties(np.asarray(rgba)))
+            geometry.set_proximity_properties(ProximityProperties())
+            geometry_id = scene_graph.RegisterGeometry(self._source_id, frame_id, geometry)
+            self._frames.append((frame_id, motion))
+            self._motions[geometry_id] = motion
+        self._index = self.DeclareAbstractState(Value(self._poses(0.0)))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(geometry_period_s, 0.0, self._update)
+        self.DeclareStateOutputPort("geometry_pose", self._index)
+
+    @property
+    def source_id(self):
+        return self._source_id
+
+    @property
+    def geometry_ids(self):
+        return list(self._motions)
+
+    @property
+    def motions(self):
+        """``{GeometryId: TargetMotion}`` of the moving boxes."""
+        return dict(self._motions)
+
+    def _poses(self, t):
+        poses = FramePoseVector()
+        for frame_id, motion in self._frames:
+            poses.set_value(frame_id, motion.pose(t))
+        return poses
+
+    def _update(self, context, state):
+        state.get_mutable_abstract_state(self._index).set_value(self._poses(context.get_time()))
+
+
+class ClearanceReport:
+    """What ``ObstacleClearanceMonitor`` computed at one context (SI units)."""
+
+    def __init__(self, *, moving_depth, min_distance, min_moving_distance, n_moving, pairs):
+        self.moving_depth = moving_depth
+        """Largest penetration depth of a robot geometry into a moving obstacle (m, >= 0)."""
+        self.min_distance = min_distance
+        """Smallest robot-vs-obstacle signed distance, static and moving (m; inf: none)."""
+        self.min_moving_distance = min_moving_distance
+        """The same for the moving obstacles only."""
+        self.n_moving = n_moving
+        """Unit normal (obstacle -> robot) of that closest moving pair (zeros: none)."""
+        self.pairs = pairs
+        """``ObstaclePair`` of the coupled bodies' geometries and the moving obstacles."""
+
+
+class ObstacleClearanceMonitor(LeafSystem):
+    """Signed distances between the robot and the obstacles, from SceneGraph's queries.
+
+    .. pydrake_system::
+
+        name: ObstacleClearanceMonitor
+        input_ports:
+        - query_object
+        output_ports:
+        - report
+        - clearance
+        - closest_moving
+
+    For each pair (robot geometry, obstacle geometry) ``ComputeSignedDistancePairClosestPoints``
+    (a pair query: it ignores the collision filters, which keep the moving boxes out of the
+    plant's contact, as for the target). ``report`` is a ``ClearanceReport`` (abstract);
+    ``clearance`` is ``[moving penetration depth, min distance to any obstacle, min distance
+    to a moving one]`` (m, for the logs and the metrics); ``closest_moving`` is ``[d, n_W]``
+    of the closest moving pair (the safety layer's input; d = inf without one).
+    """
+
+    def __init__(self, *, robot_ids, static_ids, moving_motions, coupled_ids=()):
+        """``moving_motions``: ``{GeometryId: TargetMotion}``; ``coupled_ids``: the robot
+        geometries whose pairs with moving obstacles are reported for the coupling."""
+        super().__init__()
+        self._robot = tuple(sorted(robot_ids, key=lambda g: g.get_value()))
+        self._static = tuple(static_ids)
+        self._moving = dict(moving_motions)
+        self._coupled = frozenset(coupled_ids)
+        self._query_port = self.DeclareAbstractInputPort("query_object", Value(QueryObject()))
+        self._report_port = self.DeclareAbstractOutputPort(
+            "report", lambda: Value[object](None), self._calc_report)
+        self.DeclareVectorOutputPort("clearance", 3, self._calc_clearance)
+        self.DeclareVectorOutputPort("closest_moving", 4, self._calc_closest)
+
+    def _calc_report(self, context, output):
+        query = self._query_port.Eval(context)
+        t = context.get_time()
+        min_distance = np.inf
+        min_moving, n_moving, depth = np.inf, np.zeros(3), 0.0
+        pairs = []
+        # Each moving box's velocity once: v_O, w, p_O (``obstacles.point_velocity``).
+        twists = {
+            obstacle_id: (motion.velocity(t), motion.angular_velocity(t), motion.position(t))
+            for obstacle_id, motion in self._moving.items()
+        }
+        for robot_id in self._robot:
+            for obstacle_id in self._static:
+                d = query.ComputeSignedDistancePairClosestPoints(robot_id, obstacle_id).distance
+                min_distance = min(min_distance, d)
+            for obstacle_id, motion in self._moving.items():
+                pair = query.ComputeSignedDistancePairClosestPoints(robot_id, obstacle_id)
+                d = float(pair.distance)
+                min_distance = min(min_distance, d)
+                depth = max(depth, -d)
+                n_W = np.asarray(pair.nhat_BA_W, dtype=float)
+                if not np.all(np.isfinite(n_W)):
+                    n_W = np.zeros(3)
+                if d < min_moving:
+                    min_moving, n_moving = d, n_W
+                if robot_id in self._coupled:
+                    p_WR = query.GetPoseInWorld(robot_id).multiply(pair.p_ACa)
+                    p_WO = query.GetPoseInWorld(obstacle_id).multiply(pair.p_BCb)
+                    v_O, w, p_O = twists[obstacle_id]
+                    r = p_WO - p_O
+                    v_WO = v_O + np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2],
+                                           w[0] * r[1] - w[1] * r[0]])
+                    pairs.append(ObstaclePair(distance=d, p_WR=p_WR, n_W=n_W, v_WO=v_WO))
+        output.set_value(ClearanceReport(
+            moving_depth=depth, min_distance=min_distance, min_moving_distance=min_moving,
+            n_moving=n_moving, pairs=pairs))
+
+    def _calc_clearance(self, context, output):
+        r = self._report_port.Eval(context)
+        output.SetFromVector([r.moving_depth, r.min_distance, r.min_moving_distance])
+
+    def _calc_closest(self, context, output):
+        r = self._report_port.Eval(context)
+        output.SetFromVector(np.concatenate([[r.min_moving_distance], r.n_moving]))
+
+
+class ObstacleCouplingSystem(LeafSystem):
+    """Adds the obstacle coupling offset (``dct_drake.obstacle_coupling``) to our control
+    point.
+
+    .. pydrake_system::
+
+        name: ObstacleCouplingSystem
+        input_ports:
+        - X_WNext
+        - V_WNext
+        - obstacle_report
+        output_ports:
+        - X_WCoupled
+        - V_WCoupled
+        - coupling
+
+    Every ``period_s`` the coupling term of the report's pairs (``coupling_acceleration``, on
+    the point moving at ``V_WNext``'s linear part plus the offset's rate) drives the offset
+    ``CouplingOffset`` (the primitive's k, c, m). The outputs are the control point moved by
+    the offset (position only) and its twist plus the offset's rate; ``coupling`` is
+    ``[delta (3), delta' (3), |C|]`` (m, m/s, m/s^2). An unconnected report: no coupling.
+    """
+
+    def __init__(self, *, k, c, m, period_s, params=None):
+        super().__init__()
+        self._k, self._c, self._m = float(k), float(c), float(m)
+        self._params = CouplingParams() if params is None else params
+        self._period = float(period_s)
+        self._pose_port = self.DeclareAbstractInputPort("X_WNext", Value(RigidTransform()))
+        self._twist_port = self.DeclareVectorInputPort("V_WNext", 6)
+        self._report_port = self.DeclareAbstractInputPort("obstacle_report", Value[object](None))
+        self._state_index = self.DeclareDiscreteState(7)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareAbstractOutputPort(
+            "X_WCoupled", lambda: Value(RigidTransform()), self._calc_pose)
+        self.DeclareVectorOutputPort("V_WCoupled", 6, self._calc_twist)
+        self.DeclareStateOutputPort("coupling", self._state_index)
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state_index).get_value()
+        report = self._report_port.Eval(context) if self._report_port.HasValue(context) else None
+        pairs = [] if report is None else report.pairs
+        v_point = np.asarray(self._twist_port.Eval(context))[3:] + x[3:6]
+        C = coupling_acceleration(pairs, v_point, self._params)
+        offset = CouplingOffset(k=self._k, c=self._c, m=self._m, params=self._params,
+                                delta=x[:3].copy(), delta_dot=x[3:6].copy())
+        delta, delta_dot = offset.step(C, self._period)
+        discrete_state.set_value(
+            self._state_index, np.concatenate([delta, delta_dot, [np.linalg.norm(C)]]))
+
+    def _calc_pose(self, context, output):
+        X = self._pose_port.Eval(context)
+        delta = context.get_discrete_state(self._state_index).get_value()[:3]
+        output.set_value(RigidTransform(X.rotation(), X.translation() + delta))
+
+    def _calc_twist(self, context, output):
+        V = np.array(self._twist_port.Eval(context), dtype=float)
+        V[3:] += context.get_discrete_state(self._state_index).get_value()[3:6]
+        output.SetFromVector(V)
+
+
+def add_obstacle_coupling(builder, scenario, next_pose, next_twist):
+    """Adds an ``ObstacleCouplingSystem`` (the scenario's k, c, m) after our tracker's
+    ``next_pose`` / ``next_twist`` outputs in a controller ``builder``, exports its report
+    input as ``obstacle_report`` and its state as ``obstacle_coupling``; returns the coupled
+    pose and twist outputs."""
+    coupling = builder.AddNamedSystem(
+        "obstacle_coupling",
+        ObstacleCouplingSystem(k=scenario.dct.k, c=scenario.dct.c, m=scenario.dct.m,
+                               period_s=1.0 / scenario.control_rate_hz),
+    )
+    builder.Connect(next_pose, coupling.GetInputPort("X_WNext"))
+    builder.Connect(next_twist, coupling.GetInputPort("V_WNext"))
+    builder.ExportInput(coupling.GetInputPort("obstacle_report"), "obstacle_report")
+    builder.ExportOutput(coupling.GetOutputPort("coupling"), "obstacle_coupling")
+    return coupling.GetOutputPort("X_WCoupled"), coupling.GetOutputPort("V_WCoupled")

@@ -1,0 +1,118 @@
+"""The obstacle coupling term's numpy core and the moving obstacles' motion (no Diagram)."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+
+from dct_drake.obstacle_coupling import (
+    CouplingOffset,
+    CouplingParams,
+    ObstaclePair,
+    coupling_acceleration,
+    potential_acceleration,
+    steering_acceleration,
+)
+from dct_drake.obstacles import moving_obstacle_motions, obstacle_motion, point_velocity
+from dct_drake.scenario import MotionRandomization, ObstacleConfig, Rotate, Translate
+
+P = CouplingParams()
+
+
+def test_steering_turns_the_velocity_away_from_the_obstacle_most_near_zero_angle():
+    """Hoffmann et al.'s term is perpendicular to v, points away from the obstacle's side, and
+    peaks at phi = 1 / beta (its maximum over the angle)."""
+    v = np.array([0.2, 0.0, 0.0])
+    # Obstacle ahead and slightly to +y: the point is steered toward -y.
+    phi = 0.3
+    o = np.array([np.cos(phi), np.sin(phi), 0.0])
+    a = steering_acceleration(v, o, 0.0, P)
+    assert abs(a @ v) < 1e-12
+    assert a[1] < 0 and abs(a[2]) < 1e-12
+    expected = P.gamma * phi * np.exp(-P.beta * phi) * np.linalg.norm(v)
+    assert np.linalg.norm(a) == pytest.approx(expected)
+    angles = np.linspace(0.01, np.pi - 0.01, 400)
+    norms = [np.linalg.norm(steering_acceleration(v, [np.cos(t), np.sin(t), 0], 0.0, P))
+             for t in angles]
+    assert angles[int(np.argmax(norms))] == pytest.approx(1.0 / P.beta, abs=0.01)
+    # The distance weight: 4 cm away, exp(-1) of the contact value.
+    far = steering_acceleration(v, o, P.steering_length_m, P)
+    assert np.linalg.norm(far) == pytest.approx(np.exp(-1) * expected)
+    # No motion relative to the obstacle, or moving straight away: no steering.
+    assert np.all(steering_acceleration(np.zeros(3), o, 0.0, P) == 0)
+    assert np.all(steering_acceleration(-np.array([1.0, 0, 0]), [1.0, 0, 0], 0.0, P) == 0)
+
+
+def test_potential_field_pushes_along_the_normal_and_vanishes_at_the_influence():
+    n = np.array([0.0, 0.0, 1.0])
+    a_near = potential_acceleration(0.01, n, P)
+    a_far = potential_acceleration(0.05, n, P)
+    # eta (1/d - 1/d0) / d^2: 2e-3 * 90 / 1e-4 = 1800; 2e-3 * 10 / 2.5e-3 = 8.
+    assert a_near == pytest.approx([0, 0, 1800.0])
+    assert a_far == pytest.approx([0, 0, 8.0])
+    assert np.all(potential_acceleration(P.influence_m, n, P) == 0)
+    # Floored in contact: finite, as at min_distance_m.
+    assert np.all(potential_acceleration(-0.02, n, P) == potential_acceleration(0.005, n, P))
+
+
+def test_coupling_sums_pairs_caps_the_norm_and_uses_the_relative_velocity():
+    n = np.array([0.0, 1.0, 0.0])
+    pair = ObstaclePair(distance=0.05, p_WR=np.zeros(3), n_W=n, v_WO=np.zeros(3))
+    far = dc.replace(pair, distance=0.2)
+    a = coupling_acceleration([pair, far], np.zeros(3), P)
+    assert a == pytest.approx(potential_acceleration(0.05, n, P))
+    close = dc.replace(pair, distance=0.006)
+    assert np.linalg.norm(coupling_acceleration([close], np.zeros(3), P)) == pytest.approx(
+        P.max_acceleration)
+    # A box (at -y) moving at the still point: the relative velocity steers it aside.
+    moving = dc.replace(pair, v_WO=np.array([0.05, 0.3, 0.0]))
+    a_moving = coupling_acceleration([moving], np.zeros(3), P)
+    assert np.linalg.norm(a_moving - a) > 0.1
+    assert coupling_acceleration([], np.ones(3), P) == pytest.approx(np.zeros(3))
+
+
+def test_offset_follows_the_spring_damper_and_returns_to_zero():
+    """A constant push C gives the static offset C / k; without it the offset decays (the
+    primitive's k = 100, c = 20, m = 1 are critically damped)."""
+    offset = CouplingOffset(k=100.0, c=20.0, m=1.0)
+    C = np.array([0.0, 0.0, 3.0])
+    for _ in range(300):
+        delta, _ = offset.step(C, 0.01)
+    assert delta == pytest.approx([0, 0, 0.03], abs=1e-4)
+    for _ in range(300):
+        delta, delta_dot = offset.step(np.zeros(3), 0.01)
+    assert np.linalg.norm(delta) < 1e-4 and np.linalg.norm(delta_dot) < 1e-3
+    # The cap on the offset, and a stiff light primitive stays stable (substeps).
+    capped = CouplingOffset(k=100.0, c=20.0, m=1.0)
+    for _ in range(300):
+        delta, _ = capped.step(np.array([100.0, 0, 0]), 0.01)
+    assert np.linalg.norm(delta) == pytest.approx(P.max_offset_m)
+    stiff = CouplingOffset(k=1e4, c=200.0, m=0.01)
+    for _ in range(100):
+        delta, _ = stiff.step(np.array([0, 10.0, 0]), 0.01)
+    assert delta == pytest.approx([0, 1e-3, 0], abs=1e-5)
+    # A non-finite push is ignored.
+    assert np.all(np.isfinite(stiff.step(np.array([np.nan, 0, 0]), 0.01)[0]))
+
+
+def test_obstacle_motion_reuses_the_target_motion_and_its_own_random_stream():
+    o = ObstacleConfig(name="box", size=np.full(3, 0.08),
+                       motion=[Translate(t_start=0.0, t_end=2.0, velocity=np.array([0, 0.2, 0])),
+                               Rotate(t_start=0.0, t_end=1.0,
+                                      angular_velocity_deg=np.array([0, 0, 90.0]))])
+    o.pose.translation = [0.5, -0.2, 0.3]
+    m = obstacle_motion(o, seed=3, index=0)
+    assert m.position(1.0) == pytest.approx([0.5, 0.0, 0.3])
+    assert m.position(5.0) == pytest.approx([0.5, 0.2, 0.3])
+    # The point 10 cm along +x of the centre turns at 90 deg/s about z: v = v_O + w x r.
+    v = point_velocity(m, 0.5, m.position(0.5) + [0.1, 0, 0])
+    assert v == pytest.approx([0, 0.2 + np.pi / 2 * 0.1, 0])
+    # Randomized: the same seed replays, another seed differs, and index 1 has its own draws.
+    o_r = dc.replace(o, randomization=MotionRandomization(speed_scale=0.2, time_shift_s=0.3,
+                                                          initial_offset_m=0.02))
+    a, b = obstacle_motion(o_r, 7, 0), obstacle_motion(o_r, 7, 0)
+    assert a.position(1.3) == pytest.approx(b.position(1.3))
+    assert not np.allclose(a.position(1.3), obstacle_motion(o_r, 8, 0).position(1.3))
+    assert not np.allclose(a.position(1.3), obstacle_motion(o_r, 7, 1).position(1.3))
+    static = dc.replace(o, motion=[])
+    assert [x for x, _ in moving_obstacle_motions([static, o, static], 0)] == [o]
