@@ -17,7 +17,7 @@ description: >-
   An 8 cm box at (0.50, 0, 0.31) in the approach (y = 0) leaves in +y at 0.2 m/s from 1 s; the target drifts +2 cm in y.
 category: obstacle
 method: dct
-duration_s: 12.0
+duration_s: 8.0  # s; every obstacle is at rest by 4 s
 control_rate_hz: 100.0
 seed: 0
 robot:

@@ -16,7 +16,7 @@ description: >-
   An 8 cm box at z = 0.29 slides across the approach at 0.27 m/s (y -0.35 -> +0.46, 0-3 s); the target drifts +2 cm in y.
 category: obstacle
 method: dct
-duration_s: 12.0
+duration_s: 8.0  # s; every obstacle is at rest by 4 s
 control_rate_hz: 100.0
 seed: 0
 robot:

@@ -7,18 +7,18 @@
 # (0.66, y, 0.13). Without obstacle the gripper (dct, demos/approach.csv) is near
 # (0.45, 0, 0.30) at 0.5 s, (0.50, 0, 0.32) at 1 s, (0.55, 0, 0.28) at 1.5 s and at the grasp
 # by about 2.5 s. The 8 cm box (x 0.44-0.52, z 0.27-0.35) slides in
-# from y = +0.34 at 0.3 m/s (0-1 s) and stops at y = +0.04, across the straight approach
-# (y 0.00-0.08 against the gripper's +-4.4 cm) just before the gripper gets there: a blind
-# approach hits it; it stays clear of the arm at the grasp (8 cm).
+# from y = +0.30 at 0.3 m/s (0-1 s) and stops at y = 0, on the straight approach, just
+# before the gripper gets there: the gripper must pass beside, over or under it; it stays
+# clear of the arm at the grasp (8 cm).
 # The obstacle is randomized per attempt (its own draws) like the target; every method meets
 # the same obstacle in the same attempt. The obstacle-aware baselines' planning models hold
 # it at its pose as written (t = 0); dct's coupling and the safety layer see it move.
 name: obstacle_moving_stop
 description: >-
-  An 8 cm box at z = 0.31 slides in from +y at 0.3 m/s and stops across the approach (y = +0.04) at 1 s; the target drifts -2 cm in y.
+  An 8 cm box at z = 0.31 slides in from +y at 0.3 m/s and stops on the approach (y = 0) at 1 s; the target drifts -2 cm in y.
 category: obstacle
 method: dct
-duration_s: 12.0
+duration_s: 8.0  # s; every obstacle is at rest by 4 s
 control_rate_hz: 100.0
 seed: 0
 robot:
@@ -39,7 +39,7 @@ demonstration: demos/approach.csv
 obstacles:
   - name: stopping_box
     size: [0.08, 0.08, 0.08]  # m
-    pose: {translation: [0.48, 0.34, 0.31]}
+    pose: {translation: [0.48, 0.30, 0.31]}
     motion:
       - !Translate {t_start: 0.0, t_end: 1.0, velocity: [0.0, -0.3, 0.0]}  # m/s
     randomization:  # its own draws, uniform in +-value

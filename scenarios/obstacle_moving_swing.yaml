@@ -6,7 +6,7 @@
 # with the wrist camera on the target); the grasp point is 10 cm above the box centre,
 # (0.66, y, 0.13). Without obstacle the gripper (dct, demos/approach.csv) is near
 # (0.45, 0, 0.30) at 0.5 s, (0.50, 0, 0.32) at 1 s, (0.55, 0, 0.28) at 1.5 s and at the grasp
-# by about 2.5 s. The vertical rod (x 0.505-0.535, z 0.22-0.38) starts
+# by about 2.5 s. The vertical rod (x 0.485-0.515, z 0.22-0.38) starts
 # at y = -0.22, swings to y = +0.22 and back (0.15 Hz, half a period, 0.45-3.8 s), crossing
 # y = 0 near 1.0 s (where the gripper passes) and 3.2 s at up to 0.41 m/s; it ends where it
 # started, clear of the arm at the grasp (whose forearm is above z = 0.45 there).
@@ -15,10 +15,10 @@
 # it at its pose as written (t = 0); dct's coupling and the safety layer see it move.
 name: obstacle_moving_swing
 description: >-
-  A hanging 16 cm rod at x = 0.52 swings across the approach and back (+-0.44 m in y, 0.15 Hz, 0.45-3.8 s); the target drifts +2 cm in y.
+  A hanging 16 cm rod at x = 0.50 swings across the approach and back (+-0.44 m in y, 0.15 Hz, 0.45-3.8 s); the target drifts +2 cm in y.
 category: obstacle
 method: dct
-duration_s: 12.0
+duration_s: 8.0  # s; every obstacle is at rest by 4 s
 control_rate_hz: 100.0
 seed: 0
 robot:
@@ -39,7 +39,7 @@ demonstration: demos/approach.csv
 obstacles:
   - name: swinging_rod
     size: [0.03, 0.03, 0.16]  # m
-    pose: {translation: [0.52, -0.22, 0.30]}
+    pose: {translation: [0.50, -0.22, 0.30]}
     motion:
       - !Sine {t_start: 0.45, t_end: 3.78, amplitude: [0.0, 0.44, 0.0], frequency_hz: 0.15}
     randomization:  # its own draws, uniform in +-value
