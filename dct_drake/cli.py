@@ -1,4 +1,4 @@
-"""Command-line front end: ``dct-drake run | demo | bench | faults | verify``.
+"""Command-line front end: ``dct-drake run | demo | record-demo | bench | faults | verify``.
 
 Every input (flags, scenario, demonstration, output places) is checked before a trial is
 built; a bad one exits 2 with one line on stderr naming the file or flag, the field and the
@@ -115,6 +115,49 @@ def _cmd_demo(args):
     return _run_trial(scenarios_dir() / DEFAULT_SCENARIO, args)
 
 
+RECORD_MAX_DURATION_S = 600.0
+"""Longest ``record-demo --duration`` (s of real time at the real-time rate)."""
+
+
+def _cmd_record_demo(args):
+    """``record-demo``: drive the gripper from Meshcat sliders (or convert ``--from-log``)
+    into a demonstration CSV (``dct_drake.recorder``)."""
+    import math
+
+    out = Path(args.out)
+    if out.suffix.lower() != ".csv":
+        raise InputError(f"--out: {out}: a demonstration must be a .csv file")
+    check_output_file("--out", out)
+    if not (math.isfinite(args.duration) and 0.0 < args.duration <= RECORD_MAX_DURATION_S):
+        raise InputError(f"--duration: {args.duration:g} s is out of range; allowed "
+                         f"(0, {RECORD_MAX_DURATION_S:g}] s")
+    from dct_drake import recorder
+
+    if args.from_log is not None:
+        if args.scenario is not None:
+            raise InputError("record-demo: give a SCENARIO to record or --from-log, not both")
+        t, p, R = recorder.load_trial_log(args.from_log)
+        comment = f"Converted from the trial log {Path(args.from_log).name} by dct-drake."
+    else:
+        if args.scenario is None:
+            raise InputError("record-demo: name a SCENARIO to record in (or --from-log LOG.npz)")
+        from dct_drake.scenario import load_scenario
+
+        scenario = load_scenario(args.scenario)
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+        session = recorder.DemoRecorder(scenario, meshcat)
+        print(f"Meshcat is serving {meshcat.web_url()}: move the pose sliders; press "
+              f"'{recorder.STOP_BUTTON}' (or wait {args.duration:g} s) to finish.", flush=True)
+        t, p, R = session.run(duration_s=args.duration)
+        comment = (f"Recorded by dct-drake record-demo in {Path(args.scenario).name} at "
+                   f"{scenario.control_rate_hz:g} Hz.")
+    demo = recorder.write_path_demonstration(out, t, p, R, comment=comment)
+    print(f"wrote {out}: {len(demo.coordinates)} samples, {demo.duration:.2f} s")
+    return 0
+
+
 def _cmd_verify(args):
     from dct_drake.analysis import verify_main
 
@@ -142,6 +185,18 @@ def _make_parser():
     demo.add_argument("--html", type=Path, default=None, help="write a Meshcat replay here")
     demo.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     demo.set_defaults(func=_cmd_demo)
+
+    record = commands.add_parser(
+        "record-demo", help="record a demonstration CSV from Meshcat pose sliders (or a log)"
+    )
+    record.add_argument("scenario", type=Path, nargs="?", default=None,
+                        help="scenario YAML whose work cell to record in")
+    record.add_argument("--out", type=Path, required=True, help="demonstration CSV to write")
+    record.add_argument("--duration", type=float, default=60.0,
+                        help="stop after this many seconds (default 60; or press Stop)")
+    record.add_argument("--from-log", type=Path, default=None,
+                        help="convert a trial's log.npz (dct-drake run) instead of recording")
+    record.set_defaults(func=_cmd_record_demo)
 
     from dct_drake.bench import add_bench_arguments, bench_main
 

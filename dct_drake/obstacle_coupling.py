@@ -60,6 +60,11 @@ class CouplingParams:
     """Potential-field gain (m^3/s^2): 1 cm inside a 10 cm influence it pushes 18 m/s^2."""
     influence_m: float = 0.10
     """d0: the potential field's influence distance (m); pairs farther are ignored."""
+    lookahead_s: float = 0.2
+    """The field acts on the distance predicted this far ahead (s) when the gap closes."""
+    escape_margin_m: float = 0.05
+    """How far beyond a moving box's face the escape direction aims (m): about the
+    gripper's half width."""
     min_distance_m: float = 0.005
     """Distances are floored at this (m): the field stays finite in contact."""
     max_acceleration: float = 40.0
@@ -119,6 +124,50 @@ class ObstaclePair:
     """Unit normal from the obstacle to the robot."""
     v_WO: np.ndarray
     """Velocity of the obstacle's material point at its witness point (m/s)."""
+    X_WO: np.ndarray | None = None
+    """The obstacle box's pose as a 3x4 matrix ``[R | p]`` (its centre), or None."""
+    half_size: np.ndarray | None = None
+    """The box's half edge lengths (m), or None."""
+
+
+def escape_direction(p_WR, X_WO, half_size, u_W, margin):
+    """The unit direction (world) by which the point ``p_WR`` leaves the path swept by a box
+    (pose ``X_WO`` as 3x4, ``half_size``) moving along the unit ``u_W`` soonest: among the box
+    axes across the motion (``|a . u| < 0.7``), the side that needs the shortest move to put
+    the point ``margin`` (m) beyond that face. None when no axis lies across the motion."""
+    R, p = X_WO[:, :3], X_WO[:, 3]
+    r = R.T @ (np.asarray(p_WR, dtype=float) - p)
+    u = R.T @ np.asarray(u_W, dtype=float)
+    best, direction = np.inf, None
+    for i in range(3):
+        if abs(u[i]) >= 0.7:
+            continue
+        for sign in (1.0, -1.0):
+            need = half_size[i] + margin - sign * r[i]
+            if need < best:
+                best, direction = need, sign * R[:, i]
+    return direction
+
+
+def push_direction(pair, params):
+    """The potential field's direction: the normal, turned toward ``escape_direction`` as
+    far as the box moves at the point (weight ``clip(n . u, 0, 1)``), so that the point
+    leaves the box's path instead of being chased along it."""
+    n = np.asarray(pair.n_W, dtype=float)
+    speed = float(np.linalg.norm(pair.v_WO))
+    if pair.X_WO is None or pair.half_size is None or speed < 1e-3:
+        return n
+    u = np.asarray(pair.v_WO, dtype=float) / speed
+    w = float(np.clip(n @ u, 0.0, 1.0))
+    if w == 0.0:
+        return n
+    e = escape_direction(pair.p_WR, np.asarray(pair.X_WO), np.asarray(pair.half_size), u,
+                         params.escape_margin_m)
+    if e is None:
+        return n
+    blended = (1.0 - w) * n + w * e
+    norm = np.linalg.norm(blended)
+    return n if norm < 1e-9 else blended / norm
 
 
 def coupling_acceleration(pairs, v_point, params):
@@ -127,12 +176,18 @@ def coupling_acceleration(pairs, v_point, params):
     ``max_acceleration``."""
     total = np.zeros(3)
     for pair in pairs:
-        if not np.isfinite(pair.distance) or pair.distance >= params.influence_m:
+        if not np.isfinite(pair.distance):
             continue
         v_rel = np.asarray(v_point, dtype=float) - pair.v_WO
+        n = np.asarray(pair.n_W, dtype=float)
+        # The gap's rate; a closing gap is met at the distance it will have shortly.
+        rate = float(n @ v_rel)
+        distance = pair.distance + min(rate, 0.0) * params.lookahead_s
+        if distance >= params.influence_m:
+            continue
         # The obstacle lies against the normal; the direction is what the angle needs.
-        total += steering_acceleration(v_rel, -pair.n_W, pair.distance, params)
-        total += potential_acceleration(pair.distance, pair.n_W, params)
+        total += steering_acceleration(v_rel, -n, pair.distance, params)
+        total += potential_acceleration(distance, push_direction(pair, params), params)
     norm = np.linalg.norm(total)
     if not np.isfinite(norm):
         return np.zeros(3)

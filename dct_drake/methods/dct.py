@@ -204,18 +204,25 @@ def _make_tracker(inputs, *, law="pose", **overrides):
     next_pose, next_twist = tracker.GetOutputPort("X_WNext"), tracker.GetOutputPort("V_WNext")
     # The obstacle coupling (dct_drake.obstacle_coupling) on the control point, for moving
     # obstacles only; the rule's point itself is not changed.
-    if config.obstacle_coupling and any(o.motion for o in scenario.obstacles):
+    coupled = config.obstacle_coupling and any(o.motion for o in scenario.obstacles)
+    if coupled:
         from dct_drake.systems.obstacles import add_obstacle_coupling
 
-        next_pose, next_twist = add_obstacle_coupling(builder, scenario, next_pose, next_twist)
+        builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
+        next_pose, next_twist = add_obstacle_coupling(
+            builder, scenario, next_pose, next_twist, tracker.GetInputPort("X_WE"))
     if gain is not None:
         builder.Connect(next_twist, law.GetInputPort("V_WE_feedforward"))
     diff_ik = add_diff_ik(builder, inputs)
     builder.Connect(next_pose, law.GetInputPort("X_WE_desired"))
     builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
     builder.ExportInput(goal_input, "X_WGoal")
-    builder.ExportInput(tracker.GetInputPort("X_WE"), "X_WE")
-    builder.ConnectInput("X_WE", law.GetInputPort("X_WE"))
+    if coupled:
+        builder.ConnectInput("X_WGoal", builder.GetSubsystemByName(
+            "obstacle_coupling").GetInputPort("X_WGoal"))
+    if not coupled:
+        builder.ExportInput(tracker.GetInputPort("X_WE"), "X_WE")
+        builder.ConnectInput("X_WE", law.GetInputPort("X_WE"))
     export_diff_ik(builder, diff_ik)
     builder.ConnectInput("robot_state", tracker.GetInputPort("robot_state"))
     builder.ExportOutput(tracker.GetOutputPort("control_point"), "control_point")

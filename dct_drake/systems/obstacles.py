@@ -153,6 +153,10 @@ class ObstacleClearanceMonitor(LeafSystem):
             obstacle_id: (motion.velocity(t), motion.angular_velocity(t), motion.position(t))
             for obstacle_id, motion in self._moving.items()
         }
+        boxes = {
+            obstacle_id: (query.GetPoseInWorld(obstacle_id).GetAsMatrix34(), 0.5 * motion.size)
+            for obstacle_id, motion in self._moving.items()
+        }
         for robot_id in self._robot:
             for obstacle_id in self._static:
                 d = query.ComputeSignedDistancePairClosestPoints(robot_id, obstacle_id).distance
@@ -174,7 +178,9 @@ class ObstacleClearanceMonitor(LeafSystem):
                     r = p_WO - p_O
                     v_WO = v_O + np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2],
                                            w[0] * r[1] - w[1] * r[0]])
-                    pairs.append(ObstaclePair(distance=d, p_WR=p_WR, n_W=n_W, v_WO=v_WO))
+                    X_WO, half_size = boxes[obstacle_id]
+                    pairs.append(ObstaclePair(distance=d, p_WR=p_WR, n_W=n_W, v_WO=v_WO,
+                                              X_WO=X_WO, half_size=half_size))
         output.set_value(ClearanceReport(
             moving_depth=depth, min_distance=min_distance, min_moving_distance=min_moving,
             n_moving=n_moving, pairs=pairs))
@@ -199,32 +205,54 @@ class ObstacleCouplingSystem(LeafSystem):
         - X_WNext
         - V_WNext
         - obstacle_report
+        - X_WE
+        - X_WGoal (optional)
         output_ports:
         - X_WCoupled
         - V_WCoupled
         - coupling
+        - X_WE_nominal
 
     Every ``period_s`` the coupling term of the report's pairs (``coupling_acceleration``, on
     the point moving at ``V_WNext``'s linear part plus the offset's rate) drives the offset
     ``CouplingOffset`` (the primitive's k, c, m). The outputs are the control point moved by
     the offset (position only) and its twist plus the offset's rate; ``coupling`` is
     ``[delta (3), delta' (3), |C|]`` (m, m/s, m/s^2). An unconnected report: no coupling.
+    With ``X_WGoal`` connected, the coupling term fades linearly to zero as the nominal
+    control point comes within ``goal_fade_m`` of the goal: a potential field's push on a
+    resting obstacle would otherwise hold the gripper off a goal beside it.
+    ``X_WE_nominal`` is the measured gripper pose ``X_WE`` moved back by the offset: what the
+    tracker compares with its (nominal) control point, so that a deliberate detour is not
+    read as lag (its time scaling only slows down while the gripper lags).
     """
 
-    def __init__(self, *, k, c, m, period_s, params=None):
+    def __init__(self, *, k, c, m, period_s, params=None, goal_fade_m=0.05):
         super().__init__()
+        self._goal_fade = float(goal_fade_m)
         self._k, self._c, self._m = float(k), float(c), float(m)
         self._params = CouplingParams() if params is None else params
         self._period = float(period_s)
         self._pose_port = self.DeclareAbstractInputPort("X_WNext", Value(RigidTransform()))
         self._twist_port = self.DeclareVectorInputPort("V_WNext", 6)
         self._report_port = self.DeclareAbstractInputPort("obstacle_report", Value[object](None))
+        self._measured_port = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
+        self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
         self._state_index = self.DeclareDiscreteState(7)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        state = self.discrete_state_ticket(self._state_index)
+        # Each output reads only its own input (no feedthrough from the others: the tracker
+        # sits between X_WE_nominal and X_WNext).
         self.DeclareAbstractOutputPort(
-            "X_WCoupled", lambda: Value(RigidTransform()), self._calc_pose)
-        self.DeclareVectorOutputPort("V_WCoupled", 6, self._calc_twist)
+            "X_WCoupled", lambda: Value(RigidTransform()), self._calc_pose,
+            prerequisites_of_calc={self.input_port_ticket(self._pose_port.get_index()), state})
+        self.DeclareVectorOutputPort(
+            "V_WCoupled", 6, self._calc_twist,
+            prerequisites_of_calc={self.input_port_ticket(self._twist_port.get_index()), state})
         self.DeclareStateOutputPort("coupling", self._state_index)
+        self.DeclareAbstractOutputPort(
+            "X_WE_nominal", lambda: Value(RigidTransform()), self._calc_nominal,
+            prerequisites_of_calc={self.input_port_ticket(self._measured_port.get_index()),
+                                   state})
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state_index).get_value()
@@ -232,6 +260,10 @@ class ObstacleCouplingSystem(LeafSystem):
         pairs = [] if report is None else report.pairs
         v_point = np.asarray(self._twist_port.Eval(context))[3:] + x[3:6]
         C = coupling_acceleration(pairs, v_point, self._params)
+        if self._goal_port.HasValue(context):
+            gap = np.linalg.norm(self._pose_port.Eval(context).translation()
+                                 - self._goal_port.Eval(context).translation())
+            C = C * float(np.clip(gap / self._goal_fade, 0.0, 1.0))
         offset = CouplingOffset(k=self._k, c=self._c, m=self._m, params=self._params,
                                 delta=x[:3].copy(), delta_dot=x[3:6].copy())
         delta, delta_dot = offset.step(C, self._period)
@@ -243,17 +275,24 @@ class ObstacleCouplingSystem(LeafSystem):
         delta = context.get_discrete_state(self._state_index).get_value()[:3]
         output.set_value(RigidTransform(X.rotation(), X.translation() + delta))
 
+    def _calc_nominal(self, context, output):
+        X = self._measured_port.Eval(context)
+        delta = context.get_discrete_state(self._state_index).get_value()[:3]
+        output.set_value(RigidTransform(X.rotation(), X.translation() - delta))
+
     def _calc_twist(self, context, output):
         V = np.array(self._twist_port.Eval(context), dtype=float)
         V[3:] += context.get_discrete_state(self._state_index).get_value()[3:6]
         output.SetFromVector(V)
 
 
-def add_obstacle_coupling(builder, scenario, next_pose, next_twist):
+def add_obstacle_coupling(builder, scenario, next_pose, next_twist, tracker_pose_input):
     """Adds an ``ObstacleCouplingSystem`` (the scenario's k, c, m) after our tracker's
-    ``next_pose`` / ``next_twist`` outputs in a controller ``builder``, exports its report
-    input as ``obstacle_report`` and its state as ``obstacle_coupling``; returns the coupled
-    pose and twist outputs."""
+    ``next_pose`` / ``next_twist`` outputs in a controller ``builder``, feeds the tracker's
+    ``tracker_pose_input`` (X_WE) with ``X_WE_nominal`` (the measured pose from the
+    controller's ``X_WE`` input, which must be exported already), exports its report input
+    as ``obstacle_report`` and its state as ``obstacle_coupling``; returns the coupled pose
+    and twist outputs."""
     coupling = builder.AddNamedSystem(
         "obstacle_coupling",
         ObstacleCouplingSystem(k=scenario.dct.k, c=scenario.dct.c, m=scenario.dct.m,
@@ -261,6 +300,8 @@ def add_obstacle_coupling(builder, scenario, next_pose, next_twist):
     )
     builder.Connect(next_pose, coupling.GetInputPort("X_WNext"))
     builder.Connect(next_twist, coupling.GetInputPort("V_WNext"))
+    builder.ConnectInput("X_WE", coupling.GetInputPort("X_WE"))
+    builder.Connect(coupling.GetOutputPort("X_WE_nominal"), tracker_pose_input)
     builder.ExportInput(coupling.GetInputPort("obstacle_report"), "obstacle_report")
     builder.ExportOutput(coupling.GetOutputPort("coupling"), "obstacle_coupling")
     return coupling.GetOutputPort("X_WCoupled"), coupling.GetOutputPort("V_WCoupled")
