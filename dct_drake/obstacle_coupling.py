@@ -20,6 +20,16 @@ account through an added acceleration, the *coupling term* ``C_t``:
 
 Both use the closest points of geometry pairs, as SceneGraph's signed-distance queries give
 them (``dct_drake.systems.obstacles``), one pair per (robot geometry, obstacle geometry).
+Three changes of ours for *moving* boxes, each measured necessary on
+``scenarios/obstacle_moving_*.yaml``:
+
+- the field acts on the distance predicted ``lookahead_s`` ahead when the gap closes
+  (``d + min(d', 0) lookahead_s``), so a box at 0.4 m/s is met 8 cm earlier;
+- the push is turned from the normal toward the shortest way out of the box's swept path
+  (``escape_direction``), by as much as the box moves at the point: along the normal a
+  sweeping rod only chased the gripper ahead of it (obstacle_moving_swing, attempt 2: hit);
+- the term fades to zero within ``goal_fade_m`` of the goal (``ObstacleCouplingSystem``):
+  the field of a box resting beside the goal held the gripper 8 mm off it.
 
 **Where it acts.** The DCT re-rolls its trajectory from the latched start every tick, so the
 coupling cannot live inside the rollout (it depends on where the arm really is). It is
@@ -35,6 +45,9 @@ goal monotonically, while the *commanded* point may move away from it when an ob
 the coupling wins on the command (a collision costs more than a detour), the rule keeps the
 progress. When the obstacle is gone the spring pulls ``delta`` back to zero and the command
 rejoins the nominal point, which has kept advancing; the rule never stalls on a pushed point.
+The time scaling, which slows down while the gripper lags its control point, is given the
+measured pose minus ``delta`` (``X_WE_nominal``), so a deliberate detour is not read as lag
+(read as lag, it crawled at the slowest eta behind a box that stopped in the way).
 Left out: the gripper's orientation (only its position is coupled) and an obstacle resting in
 front of the goal (a potential field's local minimum: the point stops at the equilibrium of
 the spring and the push).

@@ -2,6 +2,13 @@
 environment clearance (replayed from the logged joint positions on the planning model).
 
     nice .venv/bin/python scripts/obstacle_runs.py [--seeds 0 1] [--methods ...] [--scenarios ...]
+        [--moving] [--plant kinematic]
+
+``--moving`` runs the moving-obstacle scenes (``MOVING_SCENARIOS``, with ``dct-no-coupling``
+among the methods); each row then also has ``min_obstacle_distance_mm`` (the trial's own
+SceneGraph clearance to every obstacle, at the control rate, on the moving pose) and the
+safety layer's ``obstacle_proximity`` ticks. The replayed clearance uses the planning model,
+which holds a moving obstacle at its pose as written.
 """
 
 import argparse
@@ -16,6 +23,10 @@ from dct_drake.trial import simulate_trial
 
 SCENARIOS = ("obstacle_arc", "obstacle_beam", "obstacle_low_wall", "obstacle_tall_wall")
 METHODS = ("dct", "predictive", "predictive-obstacle", "global-plan", "global-plan-opt")
+MOVING_SCENARIOS = ("obstacle_moving_swing", "obstacle_moving_slide", "obstacle_moving_stop",
+                    "obstacle_moving_leave")
+MOVING_METHODS = ("dct", "dct-no-coupling", "predictive-obstacle", "global-plan-opt",
+                  "global-plan", "pbvs", "ibvs")
 
 
 def min_clearance_m(scenario, q_log, stride=10):
@@ -28,22 +39,32 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--methods", nargs="+", default=list(METHODS))
-    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    parser.add_argument("--scenarios", nargs="+", default=None)
+    parser.add_argument("--moving", action="store_true", help="the moving-obstacle scenes")
+    parser.add_argument("--plant", choices=("dynamic", "kinematic"), default=None)
     args = parser.parse_args()
+    if args.scenarios is None:
+        args.scenarios = list(MOVING_SCENARIOS if args.moving else SCENARIOS)
+    if args.moving and args.methods == list(METHODS):
+        args.methods = list(MOVING_METHODS)
     for name in args.scenarios:
         scenario = load_scenario(scenarios_dir() / f"{name}.yaml")
         nq = len(scenario.robot.initial_q)
         for method in args.methods:
             for seed in args.seeds:
-                result = simulate_trial(scenario, method, seed=seed)
+                result = simulate_trial(scenario, method, seed=seed, plant=args.plant)
                 m = result.metrics
                 clearance = min_clearance_m(scenario, result.series["robot_state"][:, :nq])
+                ticks = (result.safety or {}).get("ticks") or {}
+                moving = {} if m.min_obstacle_distance_m is None else dict(
+                    min_obstacle_distance_mm=round(1e3 * m.min_obstacle_distance_m, 1),
+                    obstacle_proximity_ticks=ticks.get("obstacle_proximity"))
                 print(json.dumps(dict(
                     scenario=name, method=method, seed=seed, success=bool(m.success),
                     environment_collision=bool(m.environment_collision),
                     collision=bool(m.collision), target_contact=bool(m.target_contact),
                     target_lost=bool(m.target_lost), settling_s=round(m.duration_s, 2),
-                    min_clearance_mm=round(1e3 * clearance, 1))), flush=True)
+                    min_clearance_mm=round(1e3 * clearance, 1), **moving)), flush=True)
 
 
 if __name__ == "__main__":

@@ -500,6 +500,38 @@ def _flag_case(tmp_path, case):
         return ["run"], ("the following arguments are required: scenario",)
     if case == "unknown_command":
         return ["fly"], ("invalid choice: 'fly'",)
+    if case == "record_out_not_csv":
+        return ["record-demo", good, "--out", tmp_path / "demo.txt"], ("--out", ".csv file")
+    if case == "record_duration_negative":
+        return (["record-demo", good, "--out", tmp_path / "d.csv", "--duration", "-1"],
+                ("--duration", "(0, 600] s"))
+    if case == "record_duration_nan":
+        return (["record-demo", good, "--out", tmp_path / "d.csv", "--duration", "nan"],
+                ("--duration", "(0, 600] s"))
+    if case == "record_no_source":
+        return ["record-demo", "--out", tmp_path / "d.csv"], ("record-demo", "SCENARIO")
+    if case == "record_both_sources":
+        return (["record-demo", good, "--from-log", tmp_path / "log.npz", "--out",
+                 tmp_path / "d.csv"], ("record-demo", "not both"))
+    if case == "record_log_missing":
+        return (["record-demo", "--from-log", tmp_path / "log.npz", "--out", tmp_path / "d.csv"],
+                ("--from-log", "not found"))
+    if case == "record_log_not_npz":
+        return (["record-demo", "--from-log", good, "--out", tmp_path / "d.csv"],
+                ("--from-log", ".npz file"))
+    if case == "record_log_garbage":
+        (tmp_path / "log.npz").write_bytes(b"not a zip archive")
+        return (["record-demo", "--from-log", tmp_path / "log.npz", "--out", tmp_path / "d.csv"],
+                ("--from-log", "not a readable .npz"))
+    if case == "record_log_without_pose":
+        np.savez(tmp_path / "log.npz", t=np.arange(5.0))
+        return (["record-demo", "--from-log", tmp_path / "log.npz", "--out", tmp_path / "d.csv"],
+                ("--from-log", "'X_WE'"))
+    if case == "record_log_still":
+        X = np.tile(np.concatenate([[0.4, 0, 0.3], np.eye(3).ravel()]), (50, 1))
+        np.savez(tmp_path / "log.npz", t=np.arange(50) * 0.01, X_WE=X)
+        return (["record-demo", "--from-log", tmp_path / "log.npz", "--out", tmp_path / "d.csv"],
+                ("no motion",))
     if case == "demo_out_is_a_file":
         (tmp_path / "taken").write_text("keep me")
         return ["demo", "--out", tmp_path / "taken"], ("--out", "not a folder")
@@ -509,7 +541,10 @@ def _flag_case(tmp_path, case):
 FLAG_CASES = ["seed_negative", "seed_huge", "seed_text", "seed_many_digits", "method_unknown",
               "out_is_a_file", "out_under_a_file", "out_read_only", "out_holds_a_folder",
               "html_is_a_folder", "html_read_only", "unknown_flag", "no_scenario",
-              "unknown_command", "demo_out_is_a_file"]
+              "unknown_command", "demo_out_is_a_file", "record_out_not_csv",
+              "record_duration_negative", "record_duration_nan", "record_no_source",
+              "record_both_sources", "record_log_missing", "record_log_not_npz",
+              "record_log_garbage", "record_log_without_pose", "record_log_still"]
 
 
 @pytest.mark.parametrize("case", FLAG_CASES)
@@ -625,7 +660,7 @@ def test_subprocess_exits_2_with_one_line(tmp_path, case):
 
 # --- Good inputs still pass. ---------------------------------------------------------------
 
-SUITES = ("paper_suite.yaml", "obstacle_suite.yaml")
+SUITES = ("paper_suite.yaml", "obstacle_suite.yaml", "obstacle_moving_suite.yaml")
 SHIPPED_SCENARIOS = sorted(p.name for p in SCENARIOS.glob("*.yaml") if p.name not in SUITES)
 
 

@@ -116,3 +116,27 @@ def test_obstacle_motion_reuses_the_target_motion_and_its_own_random_stream():
     assert not np.allclose(a.position(1.3), obstacle_motion(o_r, 7, 1).position(1.3))
     static = dc.replace(o, motion=[])
     assert [x for x, _ in moving_obstacle_motions([static, o, static], 0)] == [o]
+
+
+def test_a_box_moving_at_the_point_pushes_it_out_of_its_path_not_ahead_of_it():
+    """A vertical rod (3 x 3 x 16 cm) sweeping +y at 0.4 m/s toward a point 1 cm behind its
+    centre plane (x): the normal (+y) would chase the point along the rod's path; the push
+    leaves it the short way, -x (6 cm with the 5 cm margin; up would take 11.5 cm)."""
+    from dct_drake.obstacle_coupling import escape_direction, push_direction
+
+    X_WO = np.hstack([np.eye(3), [[0.5], [-0.05], [0.3]]])
+    half = np.array([0.015, 0.015, 0.08])
+    p_WR = np.array([0.49, 0.0, 0.315])
+    u = np.array([0.0, 1.0, 0.0])
+    assert escape_direction(p_WR, X_WO, half, u, 0.05) == pytest.approx([-1, 0, 0])
+    pair = ObstaclePair(distance=0.035, p_WR=p_WR, n_W=np.array([0.0, 1.0, 0.0]),
+                        v_WO=0.4 * u, X_WO=X_WO, half_size=half)
+    assert push_direction(pair, P) == pytest.approx([-1, 0, 0])
+    # Moving away from the point: the plain normal; at rest: the plain normal.
+    away = dc.replace(pair, v_WO=-0.4 * u)
+    assert push_direction(away, P) == pytest.approx([0, 1, 0])
+    still = dc.replace(pair, v_WO=np.zeros(3))
+    assert push_direction(still, P) == pytest.approx([0, 1, 0])
+    # The closing gap is met at its predicted distance: 3.5 cm - 0.4 m/s * 0.2 s < 0.5 cm.
+    a = coupling_acceleration([pair], np.zeros(3), dc.replace(P, gamma=0.0))
+    assert a == pytest.approx(P.max_acceleration * np.array([-1, 0, 0]))
