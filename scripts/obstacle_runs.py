@@ -3,6 +3,7 @@ environment clearance (replayed from the logged joint positions on the planning 
 
     nice .venv/bin/python scripts/obstacle_runs.py [--seeds 0 1] [--methods ...] [--scenarios ...]
         [--moving] [--plant kinematic]
+    .venv/bin/python scripts/obstacle_runs.py --table out/moving/dct out/moving/baselines
 
 ``--moving`` runs the moving-obstacle scenes (``MOVING_SCENARIOS``, with ``dct-no-coupling``
 among the methods); each row then also has ``min_obstacle_distance_mm`` (the trial's own
@@ -35,14 +36,46 @@ def min_clearance_m(scenario, q_log, stride=10):
     return min(model.min_distance(q) for q in q_log[::stride])
 
 
+def table(folders):
+    """A markdown table per method from the trial records (``trials/*/*/*.json``) that
+    ``dct-drake bench --out FOLDER`` stored in ``folders``: trials, SR, collision-free share
+    and the smallest and median per-trial minimum obstacle distance (mm)."""
+    from pathlib import Path
+
+    rows = {}
+    for folder in folders:
+        for path in sorted(Path(folder).glob("trials/*/*/*.json")):
+            record = json.loads(path.read_text())
+            m = record.get("metrics")
+            if not m:
+                continue
+            rows.setdefault(record["method"], []).append(m)
+    lines = ["| method | trials | SR | collision-free | min distance (mm) | median of trial "
+             "minima (mm) |", "|---|---:|---:|---:|---:|---:|"]
+    for method, ms in rows.items():
+        n = len(ms)
+        ok = sum(bool(m["success"]) for m in ms)
+        free = sum(not m["environment_collision"] for m in ms)
+        d = [1e3 * m["min_obstacle_distance_m"] for m in ms
+             if m.get("min_obstacle_distance_m") is not None]
+        lines.append(f"| `{method}` | {n} | {ok}/{n} ({100 * ok / n:.0f} %) | {free}/{n} | "
+                     f"{min(d):.1f} | {float(np.median(d)):.1f} |")
+    return "\n".join(lines)
+
+
 def main():
     parser = argparse.ArgumentParser()
+    parser.add_argument("--table", nargs="+", metavar="BENCH_OUT", default=None,
+                        help="print the per-method table of these bench output folders")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--methods", nargs="+", default=list(METHODS))
     parser.add_argument("--scenarios", nargs="+", default=None)
     parser.add_argument("--moving", action="store_true", help="the moving-obstacle scenes")
     parser.add_argument("--plant", choices=("dynamic", "kinematic"), default=None)
     args = parser.parse_args()
+    if args.table:
+        print(table(args.table))
+        return
     if args.scenarios is None:
         args.scenarios = list(MOVING_SCENARIOS if args.moving else SCENARIOS)
     if args.moving and args.methods == list(METHODS):
