@@ -220,7 +220,7 @@ def _make_tracker(inputs, *, law="pose", **overrides):
     if coupled:
         builder.ConnectInput("X_WGoal", builder.GetSubsystemByName(
             "obstacle_coupling").GetInputPort("X_WGoal"))
-    if not coupled:
+    else:
         builder.ExportInput(tracker.GetInputPort("X_WE"), "X_WE")
         builder.ConnectInput("X_WE", law.GetInputPort("X_WE"))
     export_diff_ik(builder, diff_ik)
