@@ -2,6 +2,14 @@
 environment clearance (replayed from the logged joint positions on the planning model).
 
     nice .venv/bin/python scripts/obstacle_runs.py [--seeds 0 1] [--methods ...] [--scenarios ...]
+        [--moving] [--plant kinematic]
+    .venv/bin/python scripts/obstacle_runs.py --table out/moving/dct out/moving/baselines
+
+``--moving`` runs the moving-obstacle scenes (``MOVING_SCENARIOS``, with ``dct-no-coupling``
+among the methods); each row then also has ``min_obstacle_distance_mm`` (the trial's own
+SceneGraph clearance to every obstacle, at the control rate, on the moving pose) and the
+safety layer's ``obstacle_proximity`` ticks. The replayed clearance uses the planning model,
+which holds a moving obstacle at its pose as written.
 """
 
 import argparse
@@ -16,6 +24,10 @@ from dct_drake.trial import simulate_trial
 
 SCENARIOS = ("obstacle_arc", "obstacle_beam", "obstacle_low_wall", "obstacle_tall_wall")
 METHODS = ("dct", "predictive", "predictive-obstacle", "global-plan", "global-plan-opt")
+MOVING_SCENARIOS = ("obstacle_moving_swing", "obstacle_moving_slide", "obstacle_moving_stop",
+                    "obstacle_moving_leave")
+MOVING_METHODS = ("dct", "dct-no-coupling", "predictive-obstacle", "global-plan-opt",
+                  "global-plan", "pbvs", "ibvs")
 
 
 def min_clearance_m(scenario, q_log, stride=10):
@@ -24,26 +36,68 @@ def min_clearance_m(scenario, q_log, stride=10):
     return min(model.min_distance(q) for q in q_log[::stride])
 
 
+def table(folders):
+    """A markdown table per method from the trial records (``trials/*/*/*.json``) that
+    ``dct-drake bench --out FOLDER`` stored in ``folders``: trials, SR, collision-free share
+    and the smallest and median per-trial minimum obstacle distance (mm)."""
+    from pathlib import Path
+
+    rows = {}
+    for folder in folders:
+        for path in sorted(Path(folder).glob("trials/*/*/*.json")):
+            record = json.loads(path.read_text())
+            m = record.get("metrics")
+            if not m:
+                continue
+            rows.setdefault(record["method"], []).append(m)
+    lines = ["| method | trials | SR | collision-free | min distance (mm) | median of trial "
+             "minima (mm) |", "|---|---:|---:|---:|---:|---:|"]
+    for method, ms in rows.items():
+        n = len(ms)
+        ok = sum(bool(m["success"]) for m in ms)
+        free = sum(not m["environment_collision"] for m in ms)
+        d = [1e3 * m["min_obstacle_distance_m"] for m in ms
+             if m.get("min_obstacle_distance_m") is not None]
+        lines.append(f"| `{method}` | {n} | {ok}/{n} ({100 * ok / n:.0f} %) | {free}/{n} | "
+                     f"{min(d):.1f} | {float(np.median(d)):.1f} |")
+    return "\n".join(lines)
+
+
 def main():
     parser = argparse.ArgumentParser()
+    parser.add_argument("--table", nargs="+", metavar="BENCH_OUT", default=None,
+                        help="print the per-method table of these bench output folders")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--methods", nargs="+", default=list(METHODS))
-    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    parser.add_argument("--scenarios", nargs="+", default=None)
+    parser.add_argument("--moving", action="store_true", help="the moving-obstacle scenes")
+    parser.add_argument("--plant", choices=("dynamic", "kinematic"), default=None)
     args = parser.parse_args()
+    if args.table:
+        print(table(args.table))
+        return
+    if args.scenarios is None:
+        args.scenarios = list(MOVING_SCENARIOS if args.moving else SCENARIOS)
+    if args.moving and args.methods == list(METHODS):
+        args.methods = list(MOVING_METHODS)
     for name in args.scenarios:
         scenario = load_scenario(scenarios_dir() / f"{name}.yaml")
         nq = len(scenario.robot.initial_q)
         for method in args.methods:
             for seed in args.seeds:
-                result = simulate_trial(scenario, method, seed=seed)
+                result = simulate_trial(scenario, method, seed=seed, plant=args.plant)
                 m = result.metrics
                 clearance = min_clearance_m(scenario, result.series["robot_state"][:, :nq])
+                ticks = (result.safety or {}).get("ticks") or {}
+                moving = {} if m.min_obstacle_distance_m is None else dict(
+                    min_obstacle_distance_mm=round(1e3 * m.min_obstacle_distance_m, 1),
+                    obstacle_proximity_ticks=ticks.get("obstacle_proximity"))
                 print(json.dumps(dict(
                     scenario=name, method=method, seed=seed, success=bool(m.success),
                     environment_collision=bool(m.environment_collision),
                     collision=bool(m.collision), target_contact=bool(m.target_contact),
                     target_lost=bool(m.target_lost), settling_s=round(m.duration_s, 2),
-                    min_clearance_mm=round(1e3 * clearance, 1))), flush=True)
+                    min_clearance_mm=round(1e3 * clearance, 1), **moving)), flush=True)
 
 
 if __name__ == "__main__":
