@@ -104,18 +104,25 @@ def _add_perception(builder, scenario, plant, gen3, robot_state, target, true_go
             keypoints_W=relabel.get_output_port(),
         )
     p_TK = target.motion.p_TK
-    camera = builder.AddNamedSystem(
-        "camera",
-        CameraPerception(
-            plant=plant,
-            camera_frame=plant.GetFrameByName(models.CAMERA_COLOR_FRAME, gen3),
-            model_instance=gen3,
-            camera=make_camera(config, seed=seed),
-            p_TK=p_TK,
-        ),
-    )
-    builder.Connect(robot_state, camera.GetInputPort("robot_state"))
-    builder.Connect(target.GetOutputPort("keypoints_W"), camera.GetInputPort("keypoints_W"))
+    if config.mode == "rendered":
+        # The box's markers are detected in rendered images; its 8 corners stay the keypoints.
+        from dct_drake.systems.rendered_camera import add_rendered_camera
+
+        camera = add_rendered_camera(builder, scenario, plant=plant, model_instance=gen3,
+                                     robot_state=robot_state, target=target, seed=seed)
+    else:
+        camera = builder.AddNamedSystem(
+            "camera",
+            CameraPerception(
+                plant=plant,
+                camera_frame=plant.GetFrameByName(models.CAMERA_COLOR_FRAME, gen3),
+                model_instance=gen3,
+                camera=make_camera(config, seed=seed),
+                p_TK=p_TK,
+            ),
+        )
+        builder.Connect(robot_state, camera.GetInputPort("robot_state"))
+        builder.Connect(target.GetOutputPort("keypoints_W"), camera.GetInputPort("keypoints_W"))
     estimator = builder.AddNamedSystem(
         "target_estimator",
         TargetEstimator(

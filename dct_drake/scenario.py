@@ -268,7 +268,7 @@ class DctTrackerConfig:
 PLANT_MODES = ("dynamic", "kinematic")
 
 
-PERCEPTION_MODES = ("camera", "ground_truth")
+PERCEPTION_MODES = ("camera", "ground_truth", "rendered")
 FAULT_KINDS = ("nan", "too_few", "collinear", "jump", "stale", "blackout")
 
 
@@ -311,6 +311,68 @@ class LearnedKeypointsConfig:
     """RANSAC PnP inlier threshold (px)."""
 
 
+OCCLUDER_FRAMES = ("world", "target")
+
+
+@dc.dataclass(kw_only=True)
+class OccluderConfig:
+    """A box only the rendered camera sees (no collision): something in the line of sight
+    that the arm does not touch, or, fixed to the target, a label or tape over part of it."""
+
+    size: np.ndarray = dc.field(default_factory=lambda: np.array([0.02, 0.02, 0.02]))
+    """Box edge lengths (m)."""
+    pose: Transform = dc.field(default_factory=Transform)
+    """Pose of the box centre in ``frame``."""
+    frame: str = "world"
+    """"world" (fixed in the work cell) or "target" (moves with the target box)."""
+    rgba: np.ndarray = dc.field(default_factory=lambda: np.array([0.35, 0.35, 0.38, 1.0]))
+    """Colour (0..1)."""
+
+
+@dc.dataclass(kw_only=True)
+class RenderedCameraConfig:
+    """What changes the rendered image (``perception.mode: rendered``; see
+    ``dct_drake.rendering``). The target box carries one ArUco marker per face."""
+
+    light_intensity: float = 1.0
+    """Intensity of the key light, a directional light fixed in the world (1 = full)."""
+    light_color: np.ndarray = dc.field(default_factory=lambda: np.ones(3))
+    """Colour of the key and fill lights (r, g, b in 0..1)."""
+    light_direction: np.ndarray = dc.field(default_factory=lambda: np.array([0.3, 0.2, -1.0]))
+    """Direction the key light travels, world axes (normalised; -z shines down)."""
+    fill_intensity: float = 0.4
+    """Intensity of a fill light travelling along the camera's optical axis (a headlight)."""
+    background_color: np.ndarray = dc.field(
+        default_factory=lambda: np.array([0.8, 0.898, 1.0]))
+    """Colour where nothing is seen (r, g, b in 0..1)."""
+    shadows: bool = False
+    """Let the key light cast shadows (VTK shadow map)."""
+    exposure_gain: float = 1.0
+    """Gain on the rendered image before 8-bit clipping: > 1 over-exposes (white faces
+    saturate), < 1 under-exposes."""
+    image_noise_std: float = 2.0
+    """Sensor read noise added before the gain (grey levels of 255, standard deviation)."""
+    depth_image: bool = False
+    """Also render depth and read the keypoints' depth from it (with the stereo noise of
+    ``depth_subpixel_px``); False: each face's depth from its own marker's pose (monocular),
+    which saves the depth render."""
+    marker_fraction: float = 0.8
+    """Side of each face's marker over the face's shorter edge (the rest is white margin)."""
+    textured_table: bool = False
+    """Cover the table top with a wood-like texture."""
+    clutter_boxes: int = 0
+    """Textured boxes on the table around the target's start (camera-only geometry)."""
+    clutter_radius_m: float = 0.25
+    """Farthest distance of a clutter box from the target's start (m)."""
+    clutter_seed: int = 0
+    """Seed of the clutter layout and textures (the same for every trial of a scenario)."""
+    occluders: typing.List[OccluderConfig] = dc.field(default_factory=list)
+    """Camera-only boxes that can hide part of the target."""
+    save_frames: bool = True
+    """Keep camera frames (the first, one at each detection loss, the last) with the
+    detected markers drawn; ``dct-drake run`` writes them as PNGs into the trial's folder."""
+
+
 @dc.dataclass(kw_only=True)
 class PerceptionConfig:
     """How the controller sees the target: the simulated wrist camera, or ground truth.
@@ -322,7 +384,8 @@ class PerceptionConfig:
 
     mode: str = "camera"
     """"camera" (simulated wrist camera + PnP, the default) or "ground_truth" (the true
-    target pose and keypoints, no delay)."""
+    target pose and keypoints, no delay), or "rendered" (Drake's RgbdSensor renders the
+    work cell, ArUco markers on the box are detected and PnP solved on them; ``rendered``)."""
     # The defaults are the camera model's own (dct_drake.camera), so they live in one place.
     width: int = CameraIntrinsics.width
     height: int = CameraIntrinsics.height
@@ -360,6 +423,14 @@ class PerceptionConfig:
     the time-correlated errors, misses, swaps and confidence of ``learned_keypoints``)."""
     learned_keypoints: LearnedKeypointsConfig = dc.field(default_factory=LearnedKeypointsConfig)
     """Used with ``profile: learned_keypoints``."""
+    rendered: typing.Optional[RenderedCameraConfig] = None
+    """Used with ``mode: rendered``: lights, exposure, clutter, occluders; None (not written)
+    means the defaults (``rendered_config``), so other scenarios' dumps stay as they were."""
+
+    @property
+    def rendered_config(self) -> RenderedCameraConfig:
+        """``rendered``, or the default settings when it is not given."""
+        return self.rendered if self.rendered is not None else RenderedCameraConfig()
 
 
 @dc.dataclass(kw_only=True)
@@ -689,6 +760,7 @@ MAX_TIME_S = 3600.0
 MAX_MOTION_SEGMENTS = 100
 MAX_OBSTACLES = 20
 MAX_FAULTS = 50
+MAX_OCCLUDERS = 10
 WORKSPACE_HALF_WIDTH_M = 1.5
 """Targets and obstacles lie within |x|, |y| <= this and 0 <= z <= this (m); the Gen3 reaches
 0.9 m."""
@@ -848,7 +920,7 @@ def _check_demonstration(s):
 
 def _check_frames_arrive(s):
     p = s.perception
-    if p.mode != "camera":
+    if p.mode not in ("camera", "rendered"):
         return None
     if p.latency_s >= s.duration_s:
         return "perception.latency_s", (
@@ -860,6 +932,30 @@ def _check_frames_arrive(s):
             f"with frame_rate_hz {show(p.frame_rate_hz)}, latency_s {show(p.latency_s)} and "
             f"dropout_rate {show(p.dropout_rate)} about {expected:.2g} frames would arrive in "
             f"{show(s.duration_s)} s; allowed settings that deliver at least 1")
+    return None
+
+
+class _Problem(Exception):
+    pass
+
+
+def _check_occluders(p):
+    """The first occluder field out of ``OCCLUDER_RANGES``, as (field, problem), or None."""
+    def fail(field, problem):
+        raise _Problem(field, problem)
+
+    for i, occluder in enumerate(p.rendered.occluders):
+        try:
+            check_table(occluder, OCCLUDER_RANGES, fail, f"rendered.occluders[{i}].")
+        except _Problem as problem:
+            return problem.args
+    return None
+
+
+def _check_rendered_profile(p):
+    if p.mode == "rendered" and p.profile != "marker":
+        return "profile", (f"{show(p.profile)} is not allowed with mode rendered; allowed "
+                           "marker (the rendered camera's errors come from its images)")
     return None
 
 
@@ -1009,6 +1105,38 @@ PERCEPTION_RANGES = [
     Bound("learned_keypoints.confidence_b", 0.0, 1e3, lo_open=True, why="Beta shape"),
     Bound("learned_keypoints.min_confidence", 0.0, 1.0, why="a confidence"),
     Bound("learned_keypoints.ransac_reprojection_px", 0.0, 100.0, "px", lo_open=True),
+    Rule("profile", _check_rendered_profile, "`marker` with `mode: rendered`",
+         "the rendered camera's errors come from its image, not from a noise profile"),
+    Bound("rendered.light_intensity", 0.0, 5.0,
+          why="the key light; 0 leaves only the fill light"),
+    Bound("rendered.light_color", 0.0, 1.0, shape=(3,), why="r, g, b"),
+    Bound("rendered.light_direction", 0.0, 1e3, shape=(3,), norm=True, lo_open=True,
+          why="a direction (normalised); the zero vector has none"),
+    Bound("rendered.fill_intensity", 0.0, 5.0, why="the camera's headlight"),
+    Bound("rendered.background_color", 0.0, 1.0, shape=(3,), why="r, g, b"),
+    Bound("rendered.exposure_gain", 0.01, 20.0,
+          why="a gain on the image; 20 saturates everything but black"),
+    Bound("rendered.image_noise_std", 0.0, 50.0, "grey levels",
+          why="read noise of an 8-bit image"),
+    Bound("rendered.marker_fraction", 0.3, 0.95,
+          why="the detector needs a white margin around each marker, and bits to read"),
+    Bound("rendered.clutter_boxes", 0, 20, integer=True,
+          why="camera-only boxes; each costs render time"),
+    Bound("rendered.clutter_radius_m", 0.05, 1.0, "m", why="on the table near the target"),
+    Bound("rendered.clutter_seed", 0, MAX_SEED, integer=True),
+    _count("rendered.occluders", MAX_OCCLUDERS),
+    Rule("rendered.occluders", lambda p: _check_occluders(p),
+         "each: `frame` world or target, `size` [0.001, 2] m (3), `rgba` [0, 1] (4), `pose` "
+         f"translation within abs(x), abs(y), abs(z) <= {WORKSPACE_HALF_WIDTH_M:g} m",
+         "camera-only boxes in the work cell"),
+]
+
+OCCLUDER_RANGES = [
+    Choice("frame", OCCLUDER_FRAMES, "fixed in the work cell, or moving with the target"),
+    Bound("size", 0.001, 2.0, "m", shape=(3,)),
+    Bound("rgba", 0.0, 1.0, shape=(4,), why="colour and opacity"),
+    Rule("pose", lambda o: _in_workspace("pose.translation", _pose_translation(o.pose)),
+         f"abs(x), abs(y), abs(z) <= {WORKSPACE_HALF_WIDTH_M:g} m", "in the work cell"),
 ]
 
 FAULT_RANGES = [
@@ -1083,9 +1211,13 @@ def _validate(s, fail):
         _check_pose_form(f"obstacles[{i}].pose", obstacle.pose, fail, world_pose=True)
     for i, segment in enumerate(s.target.motion):
         check_table(segment, SEGMENT_RANGES[type(segment)], fail, f"target.motion[{i}].")
-    check_table(s.perception, PERCEPTION_RANGES, fail, "perception.")
+    check_table(dc.replace(s.perception, rendered=s.perception.rendered_config),
+                PERCEPTION_RANGES, fail, "perception.")
     for i, fault in enumerate(s.perception.faults):
         check_table(fault, FAULT_RANGES, fail, f"perception.faults[{i}].")
+    for i, occluder in enumerate(s.perception.rendered_config.occluders):
+        _check_pose_form(f"perception.rendered.occluders[{i}].pose", occluder.pose, fail,
+                         world_pose=False)
     names = set()
     for i, obstacle in enumerate(s.obstacles):
         if not obstacle.name:

@@ -34,6 +34,9 @@ class TrialResult:
     """The paper's ultimate bound on the executed loop
     (``analysis.bound_check.trial_executed_bound``: zeta of the perceived goal after the last
     disturbance, mu, the share of the tail within mu), as a dict; None if not computable."""
+    camera_frames: list = None
+    """[(name, image (H, W, 3) uint8)]: frames the rendered camera kept, detection drawn
+    (``systems.rendered_camera``); None with the other perception modes."""
 
 
 def _series(tracking, context):
@@ -107,7 +110,15 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
         perception_counts=_perception_counts(tracking, context),
         safety=_safety_summary(tracking, context, scenario, series),
         convergence=_convergence(scenario, series, tracking.target.motion.last_disturbance_time),
+        camera_frames=_camera_frames(tracking),
     )
+
+
+def _camera_frames(tracking):
+    if not tracking.diagram.HasSubsystemNamed("camera"):
+        return None
+    camera = tracking.diagram.GetSubsystemByName("camera")
+    return camera.saved_frames() if hasattr(camera, "saved_frames") else None
 
 
 def _safety_summary(tracking, context, scenario, series):
@@ -181,6 +192,11 @@ def write_trial_outputs(result, out_dir, *, plots=True):
             json.dumps(result.perception_counts, indent=2) + "\n"
         )
     np.savez_compressed(out_dir / "log.npz", **result.series)
+    if result.camera_frames:
+        import cv2
+
+        for name, image in result.camera_frames:
+            cv2.imwrite(str(out_dir / f"camera_{name}.png"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
     if plots:
         from dct_drake.plots import plot_paths, plot_tracking_errors
 

@@ -164,7 +164,7 @@ def kinematic_time_step(scenario):
     each of them reads the arm's exact state; ``PLANT_TIME_STEP_S`` if that grid would be finer.
     """
     rates = [Fraction(scenario.control_rate_hz).limit_denominator(1000)]
-    if scenario.perception.mode == "camera":
+    if scenario.perception.mode in ("camera", "rendered"):
         rates.append(Fraction(scenario.perception.frame_rate_hz).limit_denominator(1000))
     # The least common multiple of rational rates: lcm of numerators over gcd of denominators.
     numerator = math.lcm(*(r.numerator for r in rates))

@@ -1,0 +1,383 @@
+"""ArUco markers on the target box: their geometry, detection in an image, and the pose.
+
+The numpy/OpenCV core of the rendered camera (``perception.mode: rendered``), usable without a
+Diagram: ``BoxMarkerModel`` says where each face's marker lies in the target frame T,
+``MarkerDetector.detect`` finds the markers in a colour image (``cv2.aruco.ArucoDetector``,
+sub-pixel corner refinement), solves the target pose ``X_CT`` from every visible marker
+corner at once, and measures the box corners as keypoints.
+
+Keypoints. The methods consume the 8 box corners (``target_motion.box_corners``) in the
+camera frame, labelled as that function orders them. A box corner is not a marker feature
+(each marker sits inside its face with a white margin), so the detected marker corners are
+mapped to box corners face by face, from image measurements only (no PnP pose):
+
+- pixel: the homography from the face's plane to the image, fixed by its marker's 4
+  detected corners, applied to the face's 4 box corners (``cv2.getPerspectiveTransform``);
+- depth: with a depth image, the face's 4 marker corners back-projected with it (plus the
+  stereo depth noise ``camera.CameraNoise`` models) fix an affine map from the face's plane
+  to the camera frame, and the box corner's depth is that map's z there; without one, the
+  face's own pose from its marker (IPPE_SQUARE, monocular) gives it;
+- a box corner seen on several faces averages their pixels and depths; it is back-projected
+  from the averaged pixel and depth, as ``camera.SimulatedCamera`` does with its keypoints.
+
+Box corner i is valid when a face next to it was detected and the corner falls inside the
+image; it is a PnP inlier when the pose reprojects it within ``consistency_px``.
+
+Frames follow OpenCV and Drake's ``RgbdSensor``: camera +z forward, +x right, +y down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import cv2
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+from dct_drake.camera import CameraIntrinsics, back_project
+from dct_drake.target_motion import box_corners
+
+ARUCO_DICTIONARY = cv2.aruco.DICT_4X4_50
+"""Dictionary of the target's markers: 4x4 bits, 50 ids; bits of 1 cell plus a 1-cell black
+border make a marker 6 cells wide."""
+
+# Faces of the box: outward normal n and in-face axes (a, b) with a x b = n, so a marker
+# image drawn with +x along a and -y (image up) along b reads correctly from outside.
+_FACES = (
+    ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
+    ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
+    ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
+    ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
+    ((0, 0, 1), (1, 0, 0), (0, 1, 0)),
+    ((0, 0, -1), (1, 0, 0), (0, -1, 0)),
+)
+FACE_NAMES = ("+x", "-x", "+y", "-y", "+z", "-z")
+# ArUco's corner order in the marker image: top-left, top-right, bottom-right, bottom-left,
+# as signs along the face axes (a right, b up).
+_CORNER_SIGNS = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]], dtype=float)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class BoxMarkerModel:
+    """One ArUco marker centred on each of the 6 faces of the target box.
+
+    ``size`` (3,) are the box's edge lengths [m]; each marker is a square of side
+    ``marker_fraction`` times the face's shorter edge, with ids ``first_id`` .. + 5 in
+    ``FACE_NAMES`` order.
+    """
+
+    size: np.ndarray
+    marker_fraction: float = 0.8
+    first_id: int = 0
+
+    def __post_init__(self):
+        size = np.asarray(self.size, dtype=float).reshape(3)
+        if not (np.all(np.isfinite(size)) and np.all(size > 0)):
+            raise ValueError(f"BoxMarkerModel.size: must be 3 positive lengths, got {size}")
+        if not 0.1 <= self.marker_fraction <= 0.95:
+            raise ValueError("BoxMarkerModel.marker_fraction: must be in [0.1, 0.95], got "
+                             f"{self.marker_fraction!r}")
+        object.__setattr__(self, "size", size)
+
+    @property
+    def ids(self) -> np.ndarray:
+        return self.first_id + np.arange(len(_FACES))
+
+    def face_frame(self, f):
+        """(centre (3,), n, a, b) of face f in T [m]."""
+        n, a, b = (np.asarray(v, dtype=float) for v in _FACES[f])
+        return 0.5 * self.size * n, n, a, b
+
+    def face_extent(self, f):
+        """(width along a, height along b) of face f [m]."""
+        _, _, a, b = self.face_frame(f)
+        return float(np.abs(a) @ self.size), float(np.abs(b) @ self.size)
+
+    def marker_side_m(self, f) -> float:
+        return self.marker_fraction * min(self.face_extent(f))
+
+    def marker_corners_face(self, f) -> np.ndarray:
+        """(4, 2) marker corners of face f in face coordinates (a, b) [m], ArUco order."""
+        return 0.5 * self.marker_side_m(f) * _CORNER_SIGNS
+
+    def box_corners_face(self, f) -> np.ndarray:
+        """(4, 2) face coordinates [m] of the box corner beyond each marker corner."""
+        w, h = self.face_extent(f)
+        return 0.5 * np.array([w, h]) * _CORNER_SIGNS
+
+    def to_target(self, f, ab) -> np.ndarray:
+        """Face-f coordinates (k, 2) to target-frame points (k, 3) [m]."""
+        c, _, a, b = self.face_frame(f)
+        ab = np.asarray(ab, dtype=float).reshape(-1, 2)
+        return c + ab[:, :1] * a + ab[:, 1:] * b
+
+    @property
+    def p_TM(self) -> np.ndarray:
+        """(6, 4, 3) every marker's corners in T [m], ArUco order."""
+        return np.stack([self.to_target(f, self.marker_corners_face(f)) for f in range(6)])
+
+    @property
+    def p_TK(self) -> np.ndarray:
+        """(8, 3) the box corners, the methods' keypoints (``box_corners`` order)."""
+        return box_corners(self.size)
+
+    def box_corner_index(self, f) -> np.ndarray:
+        """(4,) index into ``p_TK`` of the box corner beyond each marker corner of face f."""
+        p = self.to_target(f, self.box_corners_face(f))
+        return np.array([int(np.argmin(np.linalg.norm(self.p_TK - q, axis=1))) for q in p])
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class MarkerDetection:
+    """What one image gave: the markers found, the pose, and the box-corner keypoints."""
+
+    faces: np.ndarray
+    """(m,) face index of each detected box marker."""
+    corners_uv: np.ndarray
+    """(m, 4, 2) its refined corners [px], ArUco order."""
+    X_CT: RigidTransform | None
+    """Target pose from PnP over all detected corners, or None."""
+    reprojection_rms_px: float
+    """RMS reprojection error of X_CT over the marker corners [px] (NaN without a pose)."""
+    uv: np.ndarray
+    """(8, 2) box-corner pixels [px], NaN where unmeasured."""
+    depth: np.ndarray
+    """(8,) box-corner depths (camera z) [m], NaN where unmeasured."""
+    p_CK: np.ndarray
+    """(8, 3) box corners in the camera frame [m], NaN where unmeasured."""
+    keypoint_valid: np.ndarray
+    """(8,) True where the box corner was measured."""
+    pnp_inliers: np.ndarray | None
+    """(8,) valid keypoints the pose reprojects within ``consistency_px``; None without a
+    pose."""
+    rejected_uv: tuple = ()
+    """Candidate quads the detector rejected (for drawing)."""
+
+    @property
+    def num_markers(self) -> int:
+        return len(self.faces)
+
+
+class MarkerDetector:
+    """Detects the box's markers in a colour image and measures pose and keypoints.
+
+    ``depth_sigma`` (Z [m] -> std [m]) adds stereo depth noise to the depth read at each
+    marker corner (the rendered depth image is exact); None adds none.
+    """
+
+    def __init__(self, *, model: BoxMarkerModel, intrinsics: CameraIntrinsics,
+                 min_depth_m: float = 0.07, consistency_px: float = 3.0, depth_sigma=None):
+        self.model = model
+        self.intrinsics = intrinsics
+        self.min_depth_m = float(min_depth_m)
+        self.consistency_px = float(consistency_px)
+        self.depth_sigma = depth_sigma
+        parameters = cv2.aruco.DetectorParameters()
+        parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        self._detector = cv2.aruco.ArucoDetector(
+            cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARY), parameters)
+        self._face_of_id = {int(i): f for f, i in enumerate(model.ids)}
+        self._p_TM = model.p_TM
+        self._box_index = [model.box_corner_index(f) for f in range(6)]
+
+    def detect(self, rgb, depth=None, *, rng=None) -> MarkerDetection:
+        """Measures the target in ``rgb`` (H, W, 3) uint8; ``depth`` (H, W) [m] (inf or NaN
+        where nothing was seen) gives the keypoints' depth; ``rng`` draws the depth noise."""
+        grey = cv2.cvtColor(np.ascontiguousarray(rgb[..., :3]), cv2.COLOR_RGB2GRAY)
+        corners, ids, rejected = self._detector.detectMarkers(grey)
+        faces, quads = [], []
+        if ids is not None:
+            for quad, marker_id in zip(corners, ids.reshape(-1)):
+                f = self._face_of_id.get(int(marker_id))
+                if f is not None and f not in faces:  # Other ids are clutter.
+                    faces.append(f)
+                    quads.append(quad.reshape(4, 2).astype(float))
+        faces = np.array(faces, dtype=int)
+        quads = np.array(quads, dtype=float).reshape(-1, 4, 2)
+        X_CT, rms = self._solve_pose(faces, quads)
+        uv, z, valid = self._keypoints(faces, quads, depth, rng)
+        p_CK = np.full((8, 3), np.nan)
+        if np.any(valid):
+            p_CK[valid] = back_project(self.intrinsics, uv[valid], z[valid])
+        inliers = None
+        if X_CT is not None:
+            p = X_CT.multiply(self.model.p_TK.T).T
+            reproj, _ = cv2.projectPoints(p.reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
+                                          self.intrinsics.K, None)
+            error = np.linalg.norm(reproj.reshape(-1, 2) - uv, axis=1)
+            inliers = valid & (error <= self.consistency_px)
+        return MarkerDetection(
+            faces=faces, corners_uv=quads, X_CT=X_CT, reprojection_rms_px=rms, uv=uv,
+            depth=z, p_CK=p_CK, keypoint_valid=valid, pnp_inliers=inliers,
+            rejected_uv=tuple(r.reshape(4, 2) for r in rejected))
+
+    def _solve_pose(self, faces, quads):
+        if len(faces) == 0:
+            return None, math.nan
+        K = self.intrinsics.K
+        obj = self._p_TM[faces].reshape(-1, 1, 3)
+        img = quads.reshape(-1, 1, 2)
+        if len(faces) == 1:
+            # One square: IPPE_SQUARE in the marker's own frame M (origin at the face centre,
+            # axes a, b, n), then X_CT = X_CM X_MT.
+            f = faces[0]
+            c, n, a, b = self.model.face_frame(f)
+            s = self.model.marker_side_m(f)
+            square = np.column_stack([0.5 * s * _CORNER_SIGNS, np.zeros(4)])
+            ok, rvec, tvec = cv2.solvePnP(square.reshape(-1, 1, 3), img, K, None,
+                                          flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            if not ok:
+                return None, math.nan
+            R_CM, _ = cv2.Rodrigues(rvec)
+            X_CM = RigidTransform(RotationMatrix(R_CM), tvec.reshape(3))
+            X_TM = RigidTransform(RotationMatrix(np.column_stack([a, b, n])), c)
+            X_CT = X_CM.multiply(X_TM.inverse())
+            rvec, _ = cv2.Rodrigues(X_CT.rotation().matrix())
+            tvec = X_CT.translation().reshape(3, 1)
+        else:
+            # Corners of several faces are not coplanar: SQPnP is globally optimal.
+            ok, rvec, tvec = cv2.solvePnP(obj, img, K, None, flags=cv2.SOLVEPNP_SQPNP)
+            if not ok:
+                return None, math.nan
+            rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, None, rvec, tvec)
+        reproj, _ = cv2.projectPoints(obj, rvec, tvec, K, None)
+        rms = float(np.sqrt(np.mean(np.sum(np.square(reproj - img), axis=-1))))
+        R_CT, _ = cv2.Rodrigues(rvec)
+        X_CT = RigidTransform(RotationMatrix(R_CT), np.asarray(tvec, dtype=float).reshape(3))
+        if X_CT.translation()[2] <= 0:
+            return None, math.nan
+        return X_CT, rms
+
+    def _face_depths(self, f, quad, ab_box):
+        """Without a depth image: the depths of face f's box corners from the face's own pose
+        (IPPE_SQUARE on its marker: a monocular estimate of the face's plane)."""
+        s = self.model.marker_side_m(f)
+        square = np.column_stack([0.5 * s * _CORNER_SIGNS, np.zeros(4)])
+        ok, rvec, tvec = cv2.solvePnP(square.reshape(-1, 1, 3), quad.reshape(-1, 1, 2),
+                                      self.intrinsics.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        if not ok:
+            return None
+        R_CM, _ = cv2.Rodrigues(rvec)
+        p_CB = (R_CM @ np.column_stack([ab_box, np.zeros(4)]).T).T + tvec.reshape(1, 3)
+        return p_CB[:, 2]
+
+    def _keypoints(self, faces, quads, depth, rng):
+        """Box-corner pixels and depths from each detected face (see module docstring)."""
+        uv_sum, z_sum, count = np.zeros((8, 2)), np.zeros(8), np.zeros(8)
+        W, H = self.intrinsics.width, self.intrinsics.height
+        for f, quad in zip(faces, quads):
+            ab_marker = self.model.marker_corners_face(f)
+            ab_box = self.model.box_corners_face(f)
+            homography = cv2.getPerspectiveTransform(ab_marker.astype(np.float32),
+                                                     quad.astype(np.float32))
+            uv_box = cv2.perspectiveTransform(ab_box.reshape(-1, 1, 2), homography).reshape(-1, 2)
+            if depth is None:
+                z_box = self._face_depths(f, quad, ab_box)
+                if z_box is None:
+                    continue
+            else:
+                cols = np.clip(np.round(quad[:, 0]).astype(int), 0, W - 1)
+                rows = np.clip(np.round(quad[:, 1]).astype(int), 0, H - 1)
+                d = np.asarray(depth, dtype=float)[rows, cols].reshape(-1)
+                if not np.all(np.isfinite(d) & (d > 0)):
+                    continue
+                if self.depth_sigma is not None and rng is not None:
+                    d = d + rng.standard_normal(4) * self.depth_sigma(d)
+                P = back_project(self.intrinsics, quad, d)
+                # The affine map (a, b) -> P of the face's plane, from its 4 marker corners.
+                design = np.column_stack([ab_marker, np.ones(4)])
+                M, *_ = np.linalg.lstsq(design, P, rcond=None)
+                z_box = (np.column_stack([ab_box, np.ones(4)]) @ M)[:, 2]
+            index = self._box_index[f]
+            uv_sum[index] += uv_box
+            z_sum[index] += z_box
+            count[index] += 1
+        valid = count > 0
+        uv = np.full((8, 2), np.nan)
+        z = np.full(8, np.nan)
+        uv[valid] = uv_sum[valid] / count[valid, None]
+        z[valid] = z_sum[valid] / count[valid]
+        valid &= ((uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
+                  & (z >= self.min_depth_m)) if np.any(valid) else valid
+        uv[~valid] = np.nan
+        z[~valid] = np.nan
+        return uv, z, valid
+
+
+def draw_detection(rgb, detection: MarkerDetection, intrinsics: CameraIntrinsics,
+                   *, label: str = "") -> np.ndarray:
+    """A copy of ``rgb`` (H, W, 3) with the detected markers, keypoints and pose axes drawn."""
+    image = cv2.cvtColor(np.ascontiguousarray(rgb[..., :3]), cv2.COLOR_RGB2BGR)
+    for quad in detection.rejected_uv:
+        cv2.polylines(image, [np.round(quad).astype(np.int32)], True, (120, 120, 120), 1)
+    if detection.num_markers:
+        ids = np.array([[f] for f in detection.faces], dtype=np.int32)
+        cv2.aruco.drawDetectedMarkers(image, [q.reshape(1, 4, 2).astype(np.float32)
+                                              for q in detection.corners_uv], ids)
+    for i in np.flatnonzero(detection.keypoint_valid):
+        u, v = detection.uv[i]
+        inlier = detection.pnp_inliers is not None and detection.pnp_inliers[i]
+        cv2.circle(image, (int(round(u)), int(round(v))), 4,
+                   (0, 220, 0) if inlier else (0, 0, 255), -1)
+    if detection.X_CT is not None:
+        rvec, _ = cv2.Rodrigues(detection.X_CT.rotation().matrix())
+        cv2.drawFrameAxes(image, intrinsics.K, None, rvec, detection.X_CT.translation(), 0.04)
+    if label:
+        cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 2)
+        cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1)
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+class RenderedCamera:
+    """Frames of the rendered wrist camera from its images (the analytic camera's ``Frame``).
+
+    Per capture instant k: whether the frame is dropped (the first draw of the same per-frame
+    generator ``camera.SimulatedCamera`` uses, so both cameras drop the same frames for a
+    seed), the sensor's exposure (``rendering.expose``: read noise, gain, clipping), then
+    ``MarkerDetector.detect``. Timing (frame index, delivery after the latency) is
+    ``camera.FrameScheduler``'s. ``image`` callables are only called for frames not dropped.
+    """
+
+    def __init__(self, *, detector: MarkerDetector, seed: int, frame_rate_hz: float,
+                 latency_s: float, dropout_rate: float = 0.0, exposure_gain: float = 1.0,
+                 image_noise_std: float = 0.0):
+        from dct_drake.camera import FrameScheduler
+
+        self.detector = detector
+        self.seed = int(seed)
+        self.dropout_rate = float(dropout_rate)
+        self.exposure_gain = float(exposure_gain)
+        self.image_noise_std = float(image_noise_std)
+        self.scheduler = FrameScheduler(frame_rate_hz=frame_rate_hz, latency_s=latency_s)
+
+    def rng(self, k: int) -> np.random.Generator:
+        return np.random.default_rng(np.random.SeedSequence(entropy=self.seed, spawn_key=(k,)))
+
+    def capture(self, t, X_WC, color, depth=None):
+        """The frame captured at t [s] from camera pose ``X_WC``; ``color`` () -> (H, W, 3|4)
+        uint8 and ``depth`` () -> (H, W) [m] give the rendered images. Returns
+        ``(frame, image, detection)``: the exposed image and the ``MarkerDetection`` are None
+        when the frame was dropped."""
+        from dct_drake.camera import Frame
+        from dct_drake.rendering import expose
+
+        k = self.scheduler.frame_index(t)
+        rng = self.rng(k)
+        dropped = rng.random() < self.dropout_rate
+        t_delivery = self.scheduler.delivery_time(float(t))
+        if dropped:
+            nan = np.full((8, 2), np.nan)
+            frame = Frame(index=k, t_capture=float(t), t_delivery=t_delivery, valid=False,
+                          uv=nan, depth=np.full(8, np.nan), p_CK=np.full((8, 3), np.nan),
+                          keypoint_valid=np.zeros(8, dtype=bool), X_WC=X_WC)
+            return frame, None, None
+        image = expose(color(), gain=self.exposure_gain, noise_std=self.image_noise_std,
+                       rng=rng)
+        detection = self.detector.detect(image, None if depth is None else depth(), rng=rng)
+        frame = Frame(index=k, t_capture=float(t), t_delivery=t_delivery, valid=True,
+                      uv=detection.uv, depth=detection.depth, p_CK=detection.p_CK,
+                      keypoint_valid=detection.keypoint_valid, X_CT=detection.X_CT,
+                      pnp_inliers=detection.pnp_inliers,
+                      reprojection_rms_px=detection.reprojection_rms_px, X_WC=X_WC)
+        return frame, image, detection

@@ -1,0 +1,165 @@
+"""The rendered wrist camera in the loop (``perception.mode: rendered``).
+
+A thin adapter: Drake's ``RgbdSensor`` renders the work cell (``dct_drake.rendering``), and
+``RenderedCameraPerception`` turns its images into the camera ``Frame``s the analytic camera
+delivers (``dct_drake.marker_detection.RenderedCamera``), so the same ``TargetEstimator``
+(measurement gate, hold, lost ramp), fault injector and controllers follow unchanged.
+"""
+
+import numpy as np
+
+from pydrake.common.value import Value
+from pydrake.geometry import MakeRenderEngineVtk
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
+
+from dct_drake import models
+from dct_drake.camera import CameraIntrinsics, CameraNoise
+from dct_drake.marker_detection import MarkerDetector, RenderedCamera, draw_detection
+from dct_drake.rendering import (
+    RENDERER_NAME,
+    add_rendered_scene,
+    make_rgbd_sensor,
+    render_engine_params,
+)
+
+MAX_SAVED_LOSSES = 8
+"""Frames kept at detection losses, at most (the first and the last are kept besides)."""
+
+
+class RenderedCameraPerception(LeafSystem):
+    """The wrist camera from rendered images: detects the box's markers, delivers frames late.
+
+    .. pydrake_system::
+
+        name: RenderedCameraPerception
+        input_ports:
+        - robot_state
+        - color_image
+        - depth_image
+        output_ports:
+        - frame
+
+    At every frame period it reads ``color_image`` and, with ``use_depth``, ``depth_image``
+    (the ``RgbdSensor`` renders them then, from the current scene) and makes a ``dct_drake.camera.Frame`` with
+    ``RenderedCamera.capture``: the 8 box corners as keypoints, the PnP pose ``X_CT``, and
+    the camera pose ``X_WC`` of ``robot_state``. ``frame`` is the newest frame delivered by
+    now (None before the first delivery), as ``CameraPerception`` has it. With
+    ``save_frames`` the first frame, the first one of each detection loss (no pose after a
+    pose) and the last are kept with the detection drawn (``saved_frames``).
+    """
+
+    def __init__(self, *, plant, camera_frame, model_instance, camera, save_frames=True,
+                 use_depth=False):
+        super().__init__()
+        self._use_depth = bool(use_depth)
+        self._plant = plant
+        self._camera_frame = camera_frame
+        self._instance = model_instance
+        self._plant_context = plant.CreateDefaultContext()
+        self._camera = camera
+        self._save = bool(save_frames)
+        self._saved = []
+        self._last = None
+        self._had_pose = False
+        nx = plant.num_multibody_states(model_instance)
+        self._state_port = self.DeclareVectorInputPort("robot_state", nx)
+        self._color_port = self.DeclareAbstractInputPort("color_image", Value(ImageRgba8U()))
+        self._depth_port = self.DeclareAbstractInputPort("depth_image", Value(ImageDepth32F()))
+        self._frames_index = self.DeclareAbstractState(Value[object](()))
+        period = 1.0 / camera.scheduler.frame_rate_hz
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._capture)
+        self.DeclareAbstractOutputPort("frame", lambda: Value[object](None), self._calc_frame)
+
+    @property
+    def camera(self):
+        return self._camera
+
+    def saved_frames(self):
+        """[(name, image (H, W, 3) uint8)] of the kept frames, the detection drawn."""
+        frames = list(self._saved)
+        if self._last is not None and (not frames or frames[-1][1] is not self._last[1]):
+            frames.append(("last",) + self._last[1:])
+        intrinsics = self._camera.detector.intrinsics
+        return [(f"{name}_t{t:06.3f}s".replace(".", "_"),
+                 draw_detection(image, detection, intrinsics,
+                                label=f"{name} t = {t:.3f} s, {detection.num_markers} markers"))
+                for name, image, detection, t in frames]
+
+    def _X_WC(self, context):
+        q = self._state_port.Eval(context)[: self._plant.num_positions(self._instance)]
+        self._plant.SetPositions(self._plant_context, self._instance, q)
+        return self._camera_frame.CalcPoseInWorld(self._plant_context)
+
+    def _capture(self, context, state):
+        t = context.get_time()
+        frames = context.get_abstract_state(self._frames_index).get_value()
+        if not frames:  # A new simulation.
+            self._saved, self._last, self._had_pose = [], None, False
+        frame, image, detection = self._camera.capture(
+            t, self._X_WC(context),
+            lambda: self._color_port.Eval(context).data,
+            (lambda: self._depth_port.Eval(context).data[..., 0]) if self._use_depth else None)
+        if self._save and image is not None:
+            entry = (None, image, detection, t)
+            if not self._saved:
+                self._saved.append(("first",) + entry[1:])
+            elif self._had_pose and detection.X_CT is None and len(self._saved) <= MAX_SAVED_LOSSES:
+                self._saved.append(("loss",) + entry[1:])
+            self._had_pose = detection.X_CT is not None
+            self._last = entry
+        delivered = [f for f in frames if f.t_delivery <= t]
+        pending = [f for f in frames if f.t_delivery > t]
+        kept = tuple(delivered[-1:] + pending + [frame])
+        state.get_mutable_abstract_state(self._frames_index).set_value(kept)
+
+    def _calc_frame(self, context, output):
+        t = context.get_time()
+        frames = context.get_abstract_state(self._frames_index).get_value()
+        delivered = [f for f in frames if f.t_delivery <= t]
+        output.set_value(delivered[-1] if delivered else None)
+
+
+def make_rendered_camera(perception, *, model, seed):
+    """The ``RenderedCamera`` of a scenario's ``perception:`` section (``mode: rendered``)."""
+    intrinsics = CameraIntrinsics(width=perception.width, height=perception.height,
+                                  fx=perception.fx, fy=perception.fy, cx=perception.cx,
+                                  cy=perception.cy)
+    noise = CameraNoise(depth_subpixel_px=perception.depth_subpixel_px,
+                        depth_baseline_m=perception.depth_baseline_m)
+    detector = MarkerDetector(model=model, intrinsics=intrinsics,
+                              min_depth_m=perception.min_depth_m,
+                              depth_sigma=lambda Z: noise.depth_sigma_m(Z, intrinsics.fx))
+    rendered = perception.rendered_config
+    return RenderedCamera(detector=detector, seed=seed, frame_rate_hz=perception.frame_rate_hz,
+                          latency_s=perception.latency_s, dropout_rate=perception.dropout_rate,
+                          exposure_gain=rendered.exposure_gain,
+                          image_noise_std=rendered.image_noise_std)
+
+
+def add_rendered_camera(builder, scenario, *, plant, model_instance, robot_state, target,
+                        seed):
+    """Adds the renderer, the camera-only scene, the ``RgbdSensor`` ("rgbd_sensor") and the
+    ``RenderedCameraPerception`` ("camera") to ``builder``; returns the latter."""
+    scene_graph = builder.GetSubsystemByName("scene_graph")
+    perception = scenario.perception
+    rendered = perception.rendered_config
+    scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(render_engine_params(rendered)))
+    model = add_rendered_scene(scene_graph, target=target, target_size=scenario.target.size,
+                               rendered=rendered, X_WT0=target.motion.pose(0.0))
+    camera = make_rendered_camera(perception, model=model, seed=seed)
+    camera_frame = plant.GetFrameByName(models.CAMERA_COLOR_FRAME, model_instance)
+    sensor = builder.AddNamedSystem("rgbd_sensor", make_rgbd_sensor(
+        plant.GetBodyFrameIdOrThrow(camera_frame.body().index()),
+        camera_frame.GetFixedPoseInBodyFrame(), camera.detector.intrinsics))
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    system = builder.AddNamedSystem(
+        "camera",
+        RenderedCameraPerception(plant=plant, camera_frame=camera_frame,
+                                 model_instance=model_instance, camera=camera,
+                                 save_frames=rendered.save_frames,
+                                 use_depth=rendered.depth_image))
+    builder.Connect(robot_state, system.GetInputPort("robot_state"))
+    builder.Connect(sensor.color_image_output_port(), system.GetInputPort("color_image"))
+    builder.Connect(sensor.depth_image_32F_output_port(), system.GetInputPort("depth_image"))
+    return system
