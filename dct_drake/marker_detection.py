@@ -17,7 +17,10 @@ mapped to box corners face by face, from image measurements only (no PnP pose):
   stereo depth noise ``camera.CameraNoise`` models) fix an affine map from the face's plane
   to the camera frame, and the box corner's depth is that map's z there; without one, the
   face's own pose from its marker (IPPE_SQUARE, monocular) gives it;
-- a box corner seen on several faces averages their pixels and depths; it is back-projected
+- a face measures only its corners next to one of its detected markers (short
+  extrapolation); a box corner on several such faces takes the face whose markers look
+  largest in the image; markers the pose left out as inconsistent (seen nearly edge-on) are
+  not used; it is back-projected
   from the averaged pixel and depth, as ``camera.SimulatedCamera`` does with its keypoints.
 
 Box corner i is valid when a face next to it was detected and the corner falls inside the
@@ -38,9 +41,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from dct_drake.camera import CameraIntrinsics, back_project
 from dct_drake.target_motion import box_corners
 
-ARUCO_DICTIONARY = cv2.aruco.DICT_4X4_50
-"""Dictionary of the target's markers: 4x4 bits, 50 ids; bits of 1 cell plus a 1-cell black
-border make a marker 6 cells wide."""
+ARUCO_DICTIONARY = cv2.aruco.DICT_4X4_100
+"""Dictionary of the target's markers: 4x4 bits, 100 ids (6 faces x up to 4 x 4 markers);
+4 data cells plus a 1-cell black border on each side make a marker 6 cells wide."""
 
 # Faces of the box: outward normal n and in-face axes (a, b) with a x b = n, so a marker
 # image drawn with +x along a and -y (image up) along b reads correctly from outside.
@@ -53,6 +56,9 @@ _FACES = (
     ((0, 0, -1), (1, 0, 0), (0, -1, 0)),
 )
 FACE_NAMES = ("+x", "-x", "+y", "-y", "+z", "-z")
+MARKER_CONSISTENCY_PX = 1.0
+"""RMS reprojection error [px] of one marker under the joint pose beyond which that marker
+is left out of the pose (``MarkerDetector._solve_pose``)."""
 # ArUco's corner order in the marker image: top-left, top-right, bottom-right, bottom-left,
 # as signs along the face axes (a right, b up).
 _CORNER_SIGNS = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]], dtype=float)
@@ -60,15 +66,19 @@ _CORNER_SIGNS = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]], dtype=float)
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class BoxMarkerModel:
-    """One ArUco marker centred on each of the 6 faces of the target box.
+    """A grid of ArUco markers on each of the 6 faces of the target box.
 
-    ``size`` (3,) are the box's edge lengths [m]; each marker is a square of side
-    ``marker_fraction`` times the face's shorter edge, with ids ``first_id`` .. + 5 in
-    ``FACE_NAMES`` order.
+    ``size`` (3,) are the box's edge lengths [m]. Each face is split into ``grid`` x
+    ``grid`` cells, each holding one square marker of side ``marker_fraction`` times the
+    cell's shorter edge, centred in it. Marker ids run from ``first_id`` face by face in
+    ``FACE_NAMES`` order, row by row from the face's top-left (a left, b up). Several markers
+    per face keep the target measurable when the wrist camera, close at the grasp, sees only
+    part of the top face (with one marker per face it was lost in the last 2 cm).
     """
 
     size: np.ndarray
-    marker_fraction: float = 0.8
+    marker_fraction: float = 0.75
+    grid: int = 2
     first_id: int = 0
 
     def __post_init__(self):
@@ -78,11 +88,21 @@ class BoxMarkerModel:
         if not 0.1 <= self.marker_fraction <= 0.95:
             raise ValueError("BoxMarkerModel.marker_fraction: must be in [0.1, 0.95], got "
                              f"{self.marker_fraction!r}")
+        if self.grid not in (1, 2, 3, 4):
+            raise ValueError(f"BoxMarkerModel.grid: must be 1..4, got {self.grid!r}")
         object.__setattr__(self, "size", size)
 
     @property
+    def num_markers(self) -> int:
+        return 6 * self.grid * self.grid
+
+    @property
     def ids(self) -> np.ndarray:
-        return self.first_id + np.arange(len(_FACES))
+        """(N,) the marker ids; marker i is on face ``i // grid**2``."""
+        return self.first_id + np.arange(self.num_markers)
+
+    def face_of(self, i) -> int:
+        return int(i) // (self.grid * self.grid)
 
     def face_frame(self, f):
         """(centre (3,), n, a, b) of face f in T [m]."""
@@ -94,15 +114,23 @@ class BoxMarkerModel:
         _, _, a, b = self.face_frame(f)
         return float(np.abs(a) @ self.size), float(np.abs(b) @ self.size)
 
-    def marker_side_m(self, f) -> float:
-        return self.marker_fraction * min(self.face_extent(f))
+    def marker_side_m(self, i) -> float:
+        w, h = self.face_extent(self.face_of(i))
+        return self.marker_fraction * min(w, h) / self.grid
 
-    def marker_corners_face(self, f) -> np.ndarray:
-        """(4, 2) marker corners of face f in face coordinates (a, b) [m], ArUco order."""
-        return 0.5 * self.marker_side_m(f) * _CORNER_SIGNS
+    def marker_centre_face(self, i) -> np.ndarray:
+        """(2,) centre of marker i in its face's coordinates (a, b) [m]."""
+        g = self.grid
+        row, col = divmod(int(i) % (g * g), g)
+        w, h = self.face_extent(self.face_of(i))
+        return np.array([(col + 0.5) / g * w - 0.5 * w, 0.5 * h - (row + 0.5) / g * h])
+
+    def marker_corners_face(self, i) -> np.ndarray:
+        """(4, 2) corners of marker i in its face's coordinates (a, b) [m], ArUco order."""
+        return self.marker_centre_face(i) + 0.5 * self.marker_side_m(i) * _CORNER_SIGNS
 
     def box_corners_face(self, f) -> np.ndarray:
-        """(4, 2) face coordinates [m] of the box corner beyond each marker corner."""
+        """(4, 2) face coordinates [m] of face f's corners (the box corners on it)."""
         w, h = self.face_extent(f)
         return 0.5 * np.array([w, h]) * _CORNER_SIGNS
 
@@ -114,8 +142,9 @@ class BoxMarkerModel:
 
     @property
     def p_TM(self) -> np.ndarray:
-        """(6, 4, 3) every marker's corners in T [m], ArUco order."""
-        return np.stack([self.to_target(f, self.marker_corners_face(f)) for f in range(6)])
+        """(N, 4, 3) every marker's corners in T [m], ArUco order."""
+        return np.stack([self.to_target(self.face_of(i), self.marker_corners_face(i))
+                         for i in range(self.num_markers)])
 
     @property
     def p_TK(self) -> np.ndarray:
@@ -123,7 +152,7 @@ class BoxMarkerModel:
         return box_corners(self.size)
 
     def box_corner_index(self, f) -> np.ndarray:
-        """(4,) index into ``p_TK`` of the box corner beyond each marker corner of face f."""
+        """(4,) index into ``p_TK`` of each of face f's corners (``box_corners_face``)."""
         p = self.to_target(f, self.box_corners_face(f))
         return np.array([int(np.argmin(np.linalg.norm(self.p_TK - q, axis=1))) for q in p])
 
@@ -132,14 +161,18 @@ class BoxMarkerModel:
 class MarkerDetection:
     """What one image gave: the markers found, the pose, and the box-corner keypoints."""
 
-    faces: np.ndarray
-    """(m,) face index of each detected box marker."""
+    markers: np.ndarray
+    """(m,) index (into ``BoxMarkerModel.ids``) of each detected box marker."""
     corners_uv: np.ndarray
     """(m, 4, 2) its refined corners [px], ArUco order."""
+    used: np.ndarray
+    """(m,) True for the markers the pose and the keypoints use (see ``_solve_pose``)."""
+    faces: np.ndarray
+    """Faces with at least one used marker, sorted."""
     X_CT: RigidTransform | None
-    """Target pose from PnP over all detected corners, or None."""
+    """Target pose from PnP over the used markers' corners, or None."""
     reprojection_rms_px: float
-    """RMS reprojection error of X_CT over the marker corners [px] (NaN without a pose)."""
+    """RMS reprojection error of X_CT over the used corners [px] (NaN without a pose)."""
     uv: np.ndarray
     """(8, 2) box-corner pixels [px], NaN where unmeasured."""
     depth: np.ndarray
@@ -156,7 +189,7 @@ class MarkerDetection:
 
     @property
     def num_markers(self) -> int:
-        return len(self.faces)
+        return len(self.markers)
 
 
 class MarkerDetector:
@@ -177,8 +210,10 @@ class MarkerDetector:
         parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         self._detector = cv2.aruco.ArucoDetector(
             cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARY), parameters)
-        self._face_of_id = {int(i): f for f, i in enumerate(model.ids)}
+        self._index_of_id = {int(i): k for k, i in enumerate(model.ids)}
         self._p_TM = model.p_TM
+        self._face = np.array([model.face_of(k) for k in range(model.num_markers)], dtype=int)
+        self._ab = np.stack([model.marker_corners_face(k) for k in range(model.num_markers)])
         self._box_index = [model.box_corner_index(f) for f in range(6)]
 
     def detect(self, rgb, depth=None, *, rng=None) -> MarkerDetection:
@@ -186,17 +221,18 @@ class MarkerDetector:
         where nothing was seen) gives the keypoints' depth; ``rng`` draws the depth noise."""
         grey = cv2.cvtColor(np.ascontiguousarray(rgb[..., :3]), cv2.COLOR_RGB2GRAY)
         corners, ids, rejected = self._detector.detectMarkers(grey)
-        faces, quads = [], []
+        markers, quads = [], []
         if ids is not None:
             for quad, marker_id in zip(corners, ids.reshape(-1)):
-                f = self._face_of_id.get(int(marker_id))
-                if f is not None and f not in faces:  # Other ids are clutter.
-                    faces.append(f)
+                k = self._index_of_id.get(int(marker_id))
+                if k is not None and k not in markers:  # Other ids are clutter.
+                    markers.append(k)
                     quads.append(quad.reshape(4, 2).astype(float))
-        faces = np.array(faces, dtype=int)
+        markers = np.array(markers, dtype=int)
         quads = np.array(quads, dtype=float).reshape(-1, 4, 2)
-        X_CT, rms = self._solve_pose(faces, quads)
-        uv, z, valid = self._keypoints(faces, quads, depth, rng)
+        X_CT, rms, used = self._solve_pose(markers, quads)
+        # Keypoints from the markers the pose kept (an edge-on face's would be off too).
+        uv, z, valid = self._keypoints(markers[used], quads[used], depth, rng)
         p_CK = np.full((8, 3), np.nan)
         if np.any(valid):
             p_CK[valid] = back_project(self.intrinsics, uv[valid], z[valid])
@@ -208,96 +244,125 @@ class MarkerDetector:
             error = np.linalg.norm(reproj.reshape(-1, 2) - uv, axis=1)
             inliers = valid & (error <= self.consistency_px)
         return MarkerDetection(
-            faces=faces, corners_uv=quads, X_CT=X_CT, reprojection_rms_px=rms, uv=uv,
-            depth=z, p_CK=p_CK, keypoint_valid=valid, pnp_inliers=inliers,
+            markers=markers, corners_uv=quads, used=used,
+            faces=np.unique(self._face[markers[used]]), X_CT=X_CT, reprojection_rms_px=rms,
+            uv=uv, depth=z, p_CK=p_CK, keypoint_valid=valid, pnp_inliers=inliers,
             rejected_uv=tuple(r.reshape(4, 2) for r in rejected))
 
-    def _solve_pose(self, faces, quads):
-        if len(faces) == 0:
-            return None, math.nan
+    def _solve_pose(self, markers, quads):
+        """PnP over every detected marker; the marker that the joint pose reprojects worst, if
+        worse than ``MARKER_CONSISTENCY_PX`` (RMS), is dropped and the pose solved again: a
+        face seen edge-on has corners off by pixels (measured: 1.4-2.9 px at 70 deg against
+        0.3 px on the face seen square-on), which would drag the joint pose by millimetres."""
+        keep = np.ones(len(markers), dtype=bool)
+        while True:
+            X_CT, rms, per_marker = self._solve_pose_once(markers[keep], quads[keep])
+            if X_CT is None or keep.sum() <= 1 or per_marker.max() <= MARKER_CONSISTENCY_PX:
+                return X_CT, rms, keep if X_CT is not None else np.zeros_like(keep)
+            keep[np.flatnonzero(keep)[int(np.argmax(per_marker))]] = False
+
+    def _solve_pose_once(self, markers, quads):
+        if len(markers) == 0:
+            return None, math.nan, None
         K = self.intrinsics.K
-        obj = self._p_TM[faces].reshape(-1, 1, 3)
+        obj = self._p_TM[markers].reshape(-1, 1, 3)
         img = quads.reshape(-1, 1, 2)
+        faces = np.unique(self._face[markers])
         if len(faces) == 1:
-            # One square: IPPE_SQUARE in the marker's own frame M (origin at the face centre,
-            # axes a, b, n), then X_CT = X_CM X_MT.
-            f = faces[0]
-            c, n, a, b = self.model.face_frame(f)
-            s = self.model.marker_side_m(f)
-            square = np.column_stack([0.5 * s * _CORNER_SIGNS, np.zeros(4)])
-            ok, rvec, tvec = cv2.solvePnP(square.reshape(-1, 1, 3), img, K, None,
-                                          flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            # Coplanar corners: IPPE (IPPE_SQUARE for one marker) in the face's frame F
+            # (origin at the face centre, axes a, b, n), then X_CT = X_CF X_FT.
+            c, n, a, b = self.model.face_frame(faces[0])
+            square = np.column_stack([self._ab[markers].reshape(-1, 2),
+                                      np.zeros(4 * len(markers))])
+            flags = cv2.SOLVEPNP_IPPE_SQUARE if len(markers) == 1 else cv2.SOLVEPNP_IPPE
+            if len(markers) == 1:
+                # IPPE_SQUARE wants the square centred at the origin.
+                centre = self.model.marker_centre_face(markers[0])
+                square[:, :2] -= centre
+            ok, rvec, tvec = cv2.solvePnP(square.reshape(-1, 1, 3), img, K, None, flags=flags)
             if not ok:
-                return None, math.nan
-            R_CM, _ = cv2.Rodrigues(rvec)
-            X_CM = RigidTransform(RotationMatrix(R_CM), tvec.reshape(3))
-            X_TM = RigidTransform(RotationMatrix(np.column_stack([a, b, n])), c)
-            X_CT = X_CM.multiply(X_TM.inverse())
+                return None, math.nan, None
+            R_CF, _ = cv2.Rodrigues(rvec)
+            X_CF = RigidTransform(RotationMatrix(R_CF), tvec.reshape(3))
+            if len(markers) == 1:
+                X_CF = X_CF.multiply(RigidTransform(-np.append(centre, 0.0)))
+            X_TF = RigidTransform(RotationMatrix(np.column_stack([a, b, n])), c)
+            X_CT = X_CF.multiply(X_TF.inverse())
             rvec, _ = cv2.Rodrigues(X_CT.rotation().matrix())
-            tvec = X_CT.translation().reshape(3, 1)
+            tvec = X_CT.translation().reshape(3, 1).copy()
         else:
             # Corners of several faces are not coplanar: SQPnP is globally optimal.
             ok, rvec, tvec = cv2.solvePnP(obj, img, K, None, flags=cv2.SOLVEPNP_SQPNP)
             if not ok:
-                return None, math.nan
-            rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, None, rvec, tvec)
+                return None, math.nan, None
+        rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, None, rvec, tvec)
         reproj, _ = cv2.projectPoints(obj, rvec, tvec, K, None)
-        rms = float(np.sqrt(np.mean(np.sum(np.square(reproj - img), axis=-1))))
+        squared = np.sum(np.square(reproj - img), axis=-1).reshape(-1, 4)
+        rms = float(np.sqrt(np.mean(squared)))
         R_CT, _ = cv2.Rodrigues(rvec)
         X_CT = RigidTransform(RotationMatrix(R_CT), np.asarray(tvec, dtype=float).reshape(3))
         if X_CT.translation()[2] <= 0:
-            return None, math.nan
-        return X_CT, rms
+            return None, math.nan, None
+        return X_CT, rms, np.sqrt(np.mean(squared, axis=1))
 
-    def _face_depths(self, f, quad, ab_box):
-        """Without a depth image: the depths of face f's box corners from the face's own pose
-        (IPPE_SQUARE on its marker: a monocular estimate of the face's plane)."""
-        s = self.model.marker_side_m(f)
-        square = np.column_stack([0.5 * s * _CORNER_SIGNS, np.zeros(4)])
-        ok, rvec, tvec = cv2.solvePnP(square.reshape(-1, 1, 3), quad.reshape(-1, 1, 2),
-                                      self.intrinsics.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    def _face_depths(self, ab, uv, ab_box):
+        """Without a depth image: the depths of a face's box corners from the face's own pose
+        (IPPE on its markers' corners ``ab`` (k, 2) seen at ``uv`` (k, 2): a monocular
+        estimate of the face's plane)."""
+        plane = np.column_stack([ab, np.zeros(len(ab))])
+        ok, rvec, tvec = cv2.solvePnP(plane.reshape(-1, 1, 3), uv.reshape(-1, 1, 2),
+                                      self.intrinsics.K, None, flags=cv2.SOLVEPNP_IPPE)
         if not ok:
             return None
-        R_CM, _ = cv2.Rodrigues(rvec)
-        p_CB = (R_CM @ np.column_stack([ab_box, np.zeros(4)]).T).T + tvec.reshape(1, 3)
+        R_CF, _ = cv2.Rodrigues(rvec)
+        p_CB = (R_CF @ np.column_stack([ab_box, np.zeros(4)]).T).T + tvec.reshape(1, 3)
         return p_CB[:, 2]
 
-    def _keypoints(self, faces, quads, depth, rng):
-        """Box-corner pixels and depths from each detected face (see module docstring)."""
-        uv_sum, z_sum, count = np.zeros((8, 2)), np.zeros(8), np.zeros(8)
+    def _keypoints(self, markers, quads, depth, rng):
+        """Box-corner pixels and depths from each face with detected markers (see module
+        docstring): one homography and one plane per face, over all its markers' corners."""
+        best_area, uv_best, z_best = np.zeros(8), np.full((8, 2), np.nan), np.full(8, np.nan)
         W, H = self.intrinsics.width, self.intrinsics.height
-        for f, quad in zip(faces, quads):
-            ab_marker = self.model.marker_corners_face(f)
+        faces = self._face[markers]
+        for f in np.unique(faces):
+            ab = self._ab[markers[faces == f]].reshape(-1, 2)
+            uv = quads[faces == f].reshape(-1, 2)
             ab_box = self.model.box_corners_face(f)
-            homography = cv2.getPerspectiveTransform(ab_marker.astype(np.float32),
-                                                     quad.astype(np.float32))
+            # A face measures only its corners next to one of its detected markers (within
+            # half a grid cell): farther, the homography extrapolates (measured: 28 px off
+            # from one marker seen at 70 deg).
+            w, h = self.model.face_extent(f)
+            reach = 0.5 * min(w, h) / self.model.grid
+            near = np.linalg.norm(ab_box[:, None] - ab[None], axis=-1).min(axis=1) <= reach
+            area = sum(cv2.contourArea(q.astype(np.float32)) for q in quads[faces == f])
+            homography, _ = cv2.findHomography(ab, uv, 0)
+            if homography is None:
+                continue
             uv_box = cv2.perspectiveTransform(ab_box.reshape(-1, 1, 2), homography).reshape(-1, 2)
             if depth is None:
-                z_box = self._face_depths(f, quad, ab_box)
+                z_box = self._face_depths(ab, uv, ab_box)
                 if z_box is None:
                     continue
             else:
-                cols = np.clip(np.round(quad[:, 0]).astype(int), 0, W - 1)
-                rows = np.clip(np.round(quad[:, 1]).astype(int), 0, H - 1)
+                cols = np.clip(np.round(uv[:, 0]).astype(int), 0, W - 1)
+                rows = np.clip(np.round(uv[:, 1]).astype(int), 0, H - 1)
                 d = np.asarray(depth, dtype=float)[rows, cols].reshape(-1)
                 if not np.all(np.isfinite(d) & (d > 0)):
                     continue
                 if self.depth_sigma is not None and rng is not None:
-                    d = d + rng.standard_normal(4) * self.depth_sigma(d)
-                P = back_project(self.intrinsics, quad, d)
-                # The affine map (a, b) -> P of the face's plane, from its 4 marker corners.
-                design = np.column_stack([ab_marker, np.ones(4)])
+                    d = d + rng.standard_normal(len(d)) * self.depth_sigma(d)
+                P = back_project(self.intrinsics, uv, d)
+                # The affine map (a, b) -> P of the face's plane, from its marker corners.
+                design = np.column_stack([ab, np.ones(len(ab))])
                 M, *_ = np.linalg.lstsq(design, P, rcond=None)
                 z_box = (np.column_stack([ab_box, np.ones(4)]) @ M)[:, 2]
-            index = self._box_index[f]
-            uv_sum[index] += uv_box
-            z_sum[index] += z_box
-            count[index] += 1
-        valid = count > 0
-        uv = np.full((8, 2), np.nan)
-        z = np.full(8, np.nan)
-        uv[valid] = uv_sum[valid] / count[valid, None]
-        z[valid] = z_sum[valid] / count[valid]
+            # A corner on several faces takes the face whose markers look largest in the
+            # image (closest and most square-on: the best-conditioned homography).
+            for j, i in enumerate(self._box_index[f]):
+                if near[j] and area > best_area[i]:
+                    best_area[i], uv_best[i], z_best[i] = area, uv_box[j], z_box[j]
+        valid = best_area > 0
+        uv, z = uv_best, z_best
         valid &= ((uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
                   & (z >= self.min_depth_m)) if np.any(valid) else valid
         uv[~valid] = np.nan
@@ -312,7 +377,7 @@ def draw_detection(rgb, detection: MarkerDetection, intrinsics: CameraIntrinsics
     for quad in detection.rejected_uv:
         cv2.polylines(image, [np.round(quad).astype(np.int32)], True, (120, 120, 120), 1)
     if detection.num_markers:
-        ids = np.array([[f] for f in detection.faces], dtype=np.int32)
+        ids = np.array([[k] for k in detection.markers], dtype=np.int32)
         cv2.aruco.drawDetectedMarkers(image, [q.reshape(1, 4, 2).astype(np.float32)
                                               for q in detection.corners_uv], ids)
     for i in np.flatnonzero(detection.keypoint_valid):

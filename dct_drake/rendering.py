@@ -48,7 +48,7 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from dct_drake.marker_detection import ARUCO_DICTIONARY, BoxMarkerModel
 
 RENDERER_NAME = "dct_drake_vtk"
-ASSET_VERSION = 1
+ASSET_VERSION = 2
 """Bumped when the generated assets change, so stale cache files are not reused."""
 TABLE_TOP = ((0.3, 0.0), (1.4, 1.2))
 """Centre (x, y) and extent (m) of the work cell's table top (``models/table.sdf``)."""
@@ -90,28 +90,32 @@ def marker_box_mesh(model: BoxMarkerModel, *, folder: Path | None = None) -> Pat
     """The ``.obj`` (with its ``.mtl`` and ``.png`` atlas) of the box with one marker per
     face; returns the ``.obj`` path."""
     folder = cache_dir() if folder is None else Path(folder)
-    stem = f"box_markers_{_key(tuple(model.size), model.marker_fraction, model.first_id)}"
+    stem = "box_markers_" + _key(tuple(model.size), model.marker_fraction, model.grid,
+                                 model.first_id)
     obj_path, mtl_path, png_path = (folder / f"{stem}{s}" for s in (".obj", ".mtl", ".png"))
     if obj_path.exists() and mtl_path.exists() and png_path.exists():
         return obj_path
     dictionary = cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARY)
     cells, rects = [], []
+    per_face = model.grid * model.grid
     for f in range(6):
         w, h = model.face_extent(f)
-        s = model.marker_side_m(f)
-        # Pixels per marker bit: 32, fewer for long thin faces (cell at most 2048 px).
+        s = model.marker_side_m(f * per_face)
+        # Pixels per marker bit: 32, fewer for long thin faces (a face at most 2048 px).
         k = int(np.clip(np.floor(2048 * s / (_BITS * max(w, h))), 1, 32))
         ppm = _BITS * k / s  # px per m
-        margin = ((w - s) * ppm / 2, (h - s) * ppm / 2)  # px, fractional
         pad = 2
-        x_marker, y_marker = pad + int(np.ceil(margin[0])), pad + int(np.ceil(margin[1]))
-        width = x_marker + _BITS * k + int(np.ceil(margin[0])) + pad
-        height = y_marker + _BITS * k + int(np.ceil(margin[1])) + pad
+        width, height = int(np.ceil(w * ppm)) + 2 * pad, int(np.ceil(h * ppm)) + 2 * pad
         cell = np.full((height, width), 255, np.uint8)
-        marker = cv2.aruco.generateImageMarker(dictionary, int(model.ids[f]), _BITS * k, 1)
-        cell[y_marker:y_marker + _BITS * k, x_marker:x_marker + _BITS * k] = marker
-        # The face's rectangle in cell pixels: the marker centred in it (fractional edges).
-        rects.append((x_marker - margin[0], y_marker - margin[1], w * ppm, h * ppm))
+        for i in range(f * per_face, (f + 1) * per_face):
+            ca, cb = model.marker_centre_face(i)
+            # Placed to the nearest texel: off by at most half a texel (0.06 mm on the
+            # default 6 cm box), far below what the camera resolves.
+            x = pad + int(round((ca - 0.5 * s + 0.5 * w) * ppm))
+            y = pad + int(round((0.5 * h - cb - 0.5 * s) * ppm))
+            cell[y:y + _BITS * k, x:x + _BITS * k] = cv2.aruco.generateImageMarker(
+                dictionary, int(model.ids[i]), _BITS * k, 1)
+        rects.append((pad, pad, w * ppm, h * ppm))  # the face's rectangle in cell pixels
         cells.append(cell)
     atlas_h = max(c.shape[0] for c in cells)
     atlas = np.full((atlas_h, sum(c.shape[1] for c in cells)), 255, np.uint8)
@@ -209,7 +213,8 @@ def add_rendered_scene(scene_graph, *, target, target_size, rendered, X_WT0):
     ``target`` is the ``TargetMotionSource``: its box keeps its illustration and proximity
     roles and loses the perception role to the textured mesh on the same frame.
     """
-    model = BoxMarkerModel(size=target_size, marker_fraction=rendered.marker_fraction)
+    model = BoxMarkerModel(size=target_size, marker_fraction=rendered.marker_fraction,
+                           grid=rendered.marker_grid)
     inspector = scene_graph.model_inspector()
     frame_T = inspector.GetFrameId(target.geometry_id)
     mesh = GeometryInstance(RigidTransform(), Mesh(str(marker_box_mesh(model))),

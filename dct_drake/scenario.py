@@ -356,8 +356,11 @@ class RenderedCameraConfig:
     """Also render depth and read the keypoints' depth from it (with the stereo noise of
     ``depth_subpixel_px``); False: each face's depth from its own marker's pose (monocular),
     which saves the depth render."""
-    marker_fraction: float = 0.8
-    """Side of each face's marker over the face's shorter edge (the rest is white margin)."""
+    marker_grid: int = 2
+    """Markers per face edge: each face carries grid x grid ArUco markers (2: four, so part
+    of the top face still fixes the pose when the camera is close at the grasp)."""
+    marker_fraction: float = 0.75
+    """Side of each marker over its grid cell's shorter edge (the rest is white margin)."""
     textured_table: bool = False
     """Cover the table top with a wood-like texture."""
     clutter_boxes: int = 0
@@ -1118,6 +1121,8 @@ PERCEPTION_RANGES = [
           why="a gain on the image; 20 saturates everything but black"),
     Bound("rendered.image_noise_std", 0.0, 50.0, "grey levels",
           why="read noise of an 8-bit image"),
+    Bound("rendered.marker_grid", 1, 4, integer=True,
+          why="markers per face edge; 6 x 4 x 4 = 96 of the dictionary's 100 ids"),
     Bound("rendered.marker_fraction", 0.3, 0.95,
           why="the detector needs a white margin around each marker, and bits to read"),
     Bound("rendered.clutter_boxes", 0, 20, integer=True,
