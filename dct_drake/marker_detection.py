@@ -73,12 +73,13 @@ class BoxMarkerModel:
     cell's shorter edge, centred in it. Marker ids run from ``first_id`` face by face in
     ``FACE_NAMES`` order, row by row from the face's top-left (a left, b up). Several markers
     per face keep the target measurable when the wrist camera, close at the grasp, sees only
-    part of the top face (with one marker per face it was lost in the last 2 cm).
+    part of the top face (with one marker per face, or 2 x 2, the mixed-disturbance trial lost
+    the target in the last centimetres).
     """
 
     size: np.ndarray
-    marker_fraction: float = 0.75
-    grid: int = 2
+    marker_fraction: float = 0.8
+    grid: int = 3
     first_id: int = 0
 
     def __post_init__(self):

@@ -356,10 +356,11 @@ class RenderedCameraConfig:
     """Also render depth and read the keypoints' depth from it (with the stereo noise of
     ``depth_subpixel_px``); False: each face's depth from its own marker's pose (monocular),
     which saves the depth render."""
-    marker_grid: int = 2
-    """Markers per face edge: each face carries grid x grid ArUco markers (2: four, so part
-    of the top face still fixes the pose when the camera is close at the grasp)."""
-    marker_fraction: float = 0.75
+    marker_grid: int = 3
+    """Markers per face edge: each face carries grid x grid ArUco markers. At the grasp the
+    wrist camera sees only the far third of the top face: 3 keeps a row of markers whole
+    there (with 2 the mixed-disturbance trial lost the target in the last centimetres)."""
+    marker_fraction: float = 0.8
     """Side of each marker over its grid cell's shorter edge (the rest is white margin)."""
     textured_table: bool = False
     """Cover the table top with a wood-like texture."""

@@ -152,6 +152,36 @@ SCENARIO_CASES = {
     "fault_window": (dict(perception="{faults: [{kind: nan, t_start: 2, t_end: 1}]}"),
                      "perception.faults[0].t_end", "t_end >= t_start"),
     "perception_mode": (dict(perception="{mode: lidar}"), "perception.mode", "camera"),
+    # The rendered camera's knobs.
+    "rendered_light_intensity": (dict(perception="{mode: rendered, rendered: "
+                                                 "{light_intensity: 50}}"),
+                                 "perception.rendered.light_intensity", "[0, 5]"),
+    "rendered_light_direction_zero": (dict(perception="{mode: rendered, rendered: "
+                                                      "{light_direction: [0, 0, 0]}}"),
+                                      "perception.rendered.light_direction", "norm (0, 1000]"),
+    "rendered_light_colour": (dict(perception="{mode: rendered, rendered: "
+                                              "{light_color: [1, 2, 1]}}"),
+                              "perception.rendered.light_color", "[0, 1]"),
+    "rendered_exposure_zero": (dict(perception="{mode: rendered, rendered: {exposure_gain: 0}}"),
+                               "perception.rendered.exposure_gain", "[0.01, 20]"),
+    "rendered_noise_nan": (dict(perception="{mode: rendered, rendered: "
+                                           "{image_noise_std: .nan}}"),
+                           "perception.rendered.image_noise_std", "not finite"),
+    "rendered_clutter_many": (dict(perception="{mode: rendered, rendered: {clutter_boxes: 500}}"),
+                              "perception.rendered.clutter_boxes", "[0, 20]"),
+    "rendered_marker_grid": (dict(perception="{mode: rendered, rendered: {marker_grid: 5}}"),
+                             "perception.rendered.marker_grid", "[1, 4]"),
+    "rendered_occluder_frame": (dict(perception="{mode: rendered, rendered: {occluders: "
+                                                "[{frame: gripper}]}}"),
+                                "perception.rendered.occluders[0].frame", "world, target"),
+    "rendered_occluder_far": (dict(perception="{mode: rendered, rendered: {occluders: "
+                                              "[{pose: {translation: [0, 9, 0]}}]}}"),
+                              "perception.rendered.occluders[0].pose.translation",
+                              "|x|, |y| <= 1.5 m"),
+    "rendered_unknown_knob": (dict(perception="{mode: rendered, rendered: {brightness: 2}}"),
+                              "perception.rendered.brightness", "unknown field"),
+    "rendered_learned_profile": (dict(perception="{mode: rendered, profile: learned_keypoints}"),
+                                 "perception.profile", "allowed marker"),
     # The arm: limits read from the URDF.
     "initial_q_joint4": (dict(robot="{initial_q: [0, 0.1, 3.1, -2.9, 0, -1.1, 1.5]}"),
                          "robot.initial_q[3]", "[-2.57, 2.57] rad"),

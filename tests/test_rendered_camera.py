@@ -62,7 +62,7 @@ def test_detection_at_a_known_pose_is_within_tolerance(default_probe):
     frame, image, detection = default_probe.capture(X_WC, X_WT)
     X_CT_true = X_WC.inverse() @ X_WT
     assert detection.X_CT is not None and 4 in detection.faces  # the top face, +z
-    assert np.count_nonzero(detection.markers // 4 == 4) == 4  # its 4 markers
+    assert np.count_nonzero(detection.markers // 9 == 4) == 9  # its 9 markers
     dp, angle = pose_error(detection.X_CT, X_CT_true)
     assert dp < 0.003 and np.degrees(angle) < 1.5, (dp, np.degrees(angle))
     assert detection.reprojection_rms_px < 0.5
@@ -91,11 +91,19 @@ def test_darker_light_lowers_the_detection_rate_monotonically():
     assert rates[-1] < 0.5, rates
 
 
-def test_an_occluder_on_the_top_face_hides_its_marker(default_probe):
+def test_a_strip_over_the_top_face_hides_the_markers_under_it_only(default_probe):
     X_WT = RigidTransform([0.6, 0.0, 0.03])
     X_WC = look_at([0.6, 0.0, 0.33], [0.6, 0.0, 0.03], roll=0.0)
+    # A 2 cm strip across the middle column of the top face's 3 x 3 markers (along y).
     strip = OccluderConfig(size=np.array([0.02, 0.08, 0.002]), frame="target",
                            pose=Transform(translation=[0.0, 0.0, 0.031]))
     occluded = MarkerProbe(rendered=RenderedCameraConfig(occluders=[strip]), seed=0)
-    assert 4 in default_probe.capture(X_WC, X_WT)[2].faces
-    assert 4 not in occluded.capture(X_WC, X_WT)[2].faces
+    clear = default_probe.capture(X_WC, X_WT)[2]
+    hidden = occluded.capture(X_WC, X_WT)[2]
+    top = lambda d: set(int(k) % 9 for k in d.markers if k // 9 == 4)  # noqa: E731
+    assert top(clear) == set(range(9))
+    assert top(hidden) == {0, 2, 3, 5, 6, 8}  # the left and right columns remain
+    # The 6 markers left still fix the pose (a face seen square-on tilts the least well:
+    # 1.5 deg measured).
+    dp, angle = pose_error(hidden.X_CT, X_WC.inverse() @ X_WT)
+    assert dp < 0.003 and np.degrees(angle) < 3.0
