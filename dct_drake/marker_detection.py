@@ -56,9 +56,9 @@ _FACES = (
     ((0, 0, -1), (1, 0, 0), (0, -1, 0)),
 )
 FACE_NAMES = ("+x", "-x", "+y", "-y", "+z", "-z")
-MARKER_CONSISTENCY_PX = 1.0
-"""RMS reprojection error [px] of one marker under the joint pose beyond which that marker
-is left out of the pose (``MarkerDetector._solve_pose``)."""
+MARKER_CONSISTENCY_PX = 1.5
+"""RMS reprojection error [px] of one marker under the joint pose beyond which (and beyond 3
+times the median marker's) that marker is left out of the pose (``_solve_pose``)."""
 # ArUco's corner order in the marker image: top-left, top-right, bottom-right, bottom-left,
 # as signs along the face axes (a right, b up).
 _CORNER_SIGNS = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]], dtype=float)
@@ -252,13 +252,16 @@ class MarkerDetector:
 
     def _solve_pose(self, markers, quads):
         """PnP over every detected marker; the marker that the joint pose reprojects worst, if
-        worse than ``MARKER_CONSISTENCY_PX`` (RMS), is dropped and the pose solved again: a
+        worse than ``MARKER_CONSISTENCY_PX`` (RMS) and 3x the median marker, is dropped and
+        the pose solved again: a
         face seen edge-on has corners off by pixels (measured: 1.4-2.9 px at 70 deg against
         0.3 px on the face seen square-on), which would drag the joint pose by millimetres."""
         keep = np.ones(len(markers), dtype=bool)
         while True:
             X_CT, rms, per_marker = self._solve_pose_once(markers[keep], quads[keep])
-            if X_CT is None or keep.sum() <= 1 or per_marker.max() <= MARKER_CONSISTENCY_PX:
+            limit = max(MARKER_CONSISTENCY_PX, 3.0 * float(np.median(per_marker))
+                        if per_marker is not None else 0.0)
+            if X_CT is None or keep.sum() <= 1 or per_marker.max() <= limit:
                 return X_CT, rms, keep if X_CT is not None else np.zeros_like(keep)
             keep[np.flatnonzero(keep)[int(np.argmax(per_marker))]] = False
 
