@@ -17,8 +17,8 @@ mapped to box corners face by face, from image measurements only (no PnP pose):
   stereo depth noise ``camera.CameraNoise`` models) fix an affine map from the face's plane
   to the camera frame, and the box corner's depth is that map's z there; without one, the
   face's own pose from its marker (IPPE_SQUARE, monocular) gives it;
-- a face measures only its corners next to one of its detected markers (short
-  extrapolation); a box corner on several such faces takes the face whose markers look
+- a face measures only its corners within 1.25 grid cells of a detected marker's corner
+  (short extrapolation); a box corner on several such faces takes the face whose markers look
   largest in the image; markers the pose left out as inconsistent (seen nearly edge-on) are
   not used; it is back-projected
   from the averaged pixel and depth, as ``camera.SimulatedCamera`` does with its keypoints.
@@ -332,11 +332,11 @@ class MarkerDetector:
             ab = self._ab[markers[faces == f]].reshape(-1, 2)
             uv = quads[faces == f].reshape(-1, 2)
             ab_box = self.model.box_corners_face(f)
-            # A face measures only its corners next to one of its detected markers (within
-            # half a grid cell): farther, the homography extrapolates (measured: 28 px off
-            # from one marker seen at 70 deg).
+            # A face measures only its corners within 1.25 grid cells of one of its detected
+            # markers' corners: farther, the homography extrapolates (measured: 28 px off
+            # from one marker seen at 70 deg, two cells away).
             w, h = self.model.face_extent(f)
-            reach = 0.5 * min(w, h) / self.model.grid
+            reach = 1.25 * min(w, h) / self.model.grid
             near = np.linalg.norm(ab_box[:, None] - ab[None], axis=-1).min(axis=1) <= reach
             area = sum(cv2.contourArea(q.astype(np.float32)) for q in quads[faces == f])
             homography, _ = cv2.findHomography(ab, uv, 0)

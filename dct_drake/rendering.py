@@ -11,7 +11,8 @@ Used by ``perception.mode: rendered`` (``dct_drake.systems.rendered_camera``):
   clutter boxes and a textured table top, and visual-only occluders. Obstacles of the
   scenario are plant geometry and are rendered as they are.
 - ``render_engine_params``: a key light (directional, world frame: intensity, colour,
-  direction) and a camera-frame fill light for ``MakeRenderEngineVtk`` (headless, EGL).
+  direction), a camera-frame fill light and an ambient term (six weak lights along the world
+  axes) for ``MakeRenderEngineVtk`` (headless, EGL).
 - ``make_rgbd_sensor``: Drake's ``RgbdSensor`` on a SceneGraph frame (the arm's colour
   camera frame in a trial) with the scenario's intrinsics.
 - ``expose``: the sensor's post-process, read noise then gain then 8-bit clipping.
@@ -262,6 +263,13 @@ def render_engine_params(rendered) -> RenderEngineVtkParams:
     if rendered.fill_intensity > 0:
         lights.append(LightParameter(type="directional", frame="camera", color=color,
                                      intensity=rendered.fill_intensity, direction=[0, 0, 1]))
+    if rendered.ambient_intensity > 0:
+        # VTK has no ambient term in Drake's light list: six directional lights, one along
+        # each world axis, light every face by about this intensity.
+        for direction in np.vstack([np.eye(3), -np.eye(3)]):
+            lights.append(LightParameter(type="directional", frame="world", color=color,
+                                         intensity=rendered.ambient_intensity,
+                                         direction=direction))
     return RenderEngineVtkParams(lights=lights,
                                  default_clear_color=np.asarray(rendered.background_color),
                                  cast_shadows=rendered.shadows)

@@ -342,6 +342,11 @@ class RenderedCameraConfig:
     """Direction the key light travels, world axes (normalised; -z shines down)."""
     fill_intensity: float = 0.4
     """Intensity of a fill light travelling along the camera's optical axis (a headlight)."""
+    ambient_intensity: float = 0.25
+    """Light from every side (six weak directional lights along the world axes, of this
+    intensity each), standing in for the room's indirect light: without it a face turned
+    from both the key and the fill light renders black (measured: the side face the camera
+    sees at the grasp, which then carries the only whole markers)."""
     background_color: np.ndarray = dc.field(
         default_factory=lambda: np.array([0.8, 0.898, 1.0]))
     """Colour where nothing is seen (r, g, b in 0..1)."""
@@ -1117,6 +1122,7 @@ PERCEPTION_RANGES = [
     Bound("rendered.light_direction", 0.0, 1e3, shape=(3,), norm=True, lo_open=True,
           why="a direction (normalised); the zero vector has none"),
     Bound("rendered.fill_intensity", 0.0, 5.0, why="the camera's headlight"),
+    Bound("rendered.ambient_intensity", 0.0, 2.0, why="light from every side"),
     Bound("rendered.background_color", 0.0, 1.0, shape=(3,), why="r, g, b"),
     Bound("rendered.exposure_gain", 0.01, 20.0,
           why="a gain on the image; 20 saturates everything but black"),

@@ -4,7 +4,7 @@ analytic camera model's; and the analytic pixel noise that matches the rendered 
 
 For ``--views`` random camera poses that see the box (``render_probe.random_views``: the box
 on the table, the camera 0.2-0.45 m away within 35 deg of straight down), at each key-light
-level (the fill light scaled with it, read noise fixed at the default 2 grey levels), the
+level (the fill and ambient light scaled with it, read noise fixed at the default 2 grey levels), the
 marker box is rendered (``render_probe.MarkerProbe``), detected and PnP solved
 (``marker_detection``), and the pose compared with the truth: detection rate, position error
 [mm] and rotation error [deg] of the detected views (median, 90th percentile). The analytic
@@ -50,8 +50,10 @@ def _row(camera, level, sigma, errors, n, seconds):
 
 def rendered_errors(views, level, *, seed):
     """[(dp [m], angle [rad])] of the views with a pose, at key-light ``level``."""
-    probe = MarkerProbe(rendered=RenderedCameraConfig(light_intensity=level,
-                                                      fill_intensity=0.4 * level),
+    default = RenderedCameraConfig()
+    probe = MarkerProbe(rendered=RenderedCameraConfig(
+                            light_intensity=level, fill_intensity=default.fill_intensity * level,
+                            ambient_intensity=default.ambient_intensity * level),
                         size=SIZE, seed=seed)
     errors = []
     for X_WC, X_WT in views:
