@@ -18,7 +18,11 @@ mapped to box corners face by face, from image measurements only (no PnP pose):
   to the camera frame, and the box corner's depth is that map's z there; without one, the
   face's own pose from its marker (IPPE_SQUARE, monocular) gives it;
 - a face measures only its corners within 1.25 grid cells of a detected marker's corner
-  (short extrapolation); a box corner on several such faces takes the face whose markers look
+  (short extrapolation);
+- a box corner no detected face measures, in the image and not hidden by the box itself, is
+  placed by the pose of the best-seen face (the largest markers in the image) alone and the
+  box's edge lengths (the corners "across" that face: at the grasp the far side's bottom
+  corners, on a side face seen edge-on whose markers cannot be read); a box corner on several such faces takes the face whose markers look
   largest in the image; markers the pose left out as inconsistent (seen nearly edge-on) are
   not used; it is back-projected
   from the averaged pixel and depth, as ``camera.SimulatedCamera`` does with its keypoints.
@@ -322,10 +326,44 @@ class MarkerDetector:
         p_CB = (R_CF @ np.column_stack([ab_box, np.zeros(4)]).T).T + tvec.reshape(1, 3)
         return p_CB[:, 2]
 
+    def _face_pose(self, f, ab, uv):
+        """X_CT from face f's own markers (IPPE on their corners ``ab`` seen at ``uv``), or
+        None: a monocular estimate from that face alone, for ``_across``."""
+        plane = np.column_stack([ab, np.zeros(len(ab))])
+        ok, rvec, tvec = cv2.solvePnP(plane.reshape(-1, 1, 3), uv.reshape(-1, 1, 2),
+                                      self.intrinsics.K, None, flags=cv2.SOLVEPNP_IPPE)
+        if not ok:
+            return None
+        R_CF, _ = cv2.Rodrigues(rvec)
+        c, n, a, b = self.model.face_frame(f)
+        X_TF = RigidTransform(RotationMatrix(np.column_stack([a, b, n])), c)
+        return RigidTransform(RotationMatrix(R_CF), tvec.reshape(3)).multiply(X_TF.inverse())
+
+    def _across(self, f, ab, uv):
+        """Box corners across face f (the opposite face's 4), placed by f's own pose and the
+        box's edge lengths: (index (k,), uv (k, 2), z (k,)) of those that are in the image
+        and not hidden by the box itself (a face next to them turned to the camera)."""
+        X_CT = self._face_pose(f, ab, uv)
+        if X_CT is None:
+            return np.zeros(0, dtype=int), np.zeros((0, 2)), np.zeros(0)
+        p_TC = X_CT.inverse().translation()
+        half = 0.5 * self.model.size
+        front = [n @ (p_TC - half * n) > 0 for n in (np.asarray(v[0], float) for v in _FACES)]
+        p_TK = self.model.p_TK
+        index = np.setdiff1d(np.arange(8), self._box_index[f])
+        seen = [any(front[g] for g in range(6)
+                    if np.sign(p_TK[k]) @ np.asarray(_FACES[g][0], float) > 0) for k in index]
+        index = index[np.array(seen, dtype=bool)]
+        p_CK = X_CT.multiply(p_TK[index].T).T
+        uv_K, _ = cv2.projectPoints(p_CK.reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
+                                    self.intrinsics.K, None)
+        return index, uv_K.reshape(-1, 2), p_CK[:, 2]
+
     def _keypoints(self, markers, quads, depth, rng):
         """Box-corner pixels and depths from each face with detected markers (see module
         docstring): one homography and one plane per face, over all its markers' corners."""
         best_area, uv_best, z_best = np.zeros(8), np.full((8, 2), np.nan), np.full(8, np.nan)
+        across = []
         W, H = self.intrinsics.width, self.intrinsics.height
         faces = self._face[markers]
         for f in np.unique(faces):
@@ -365,7 +403,16 @@ class MarkerDetector:
             for j, i in enumerate(self._box_index[f]):
                 if near[j] and area > best_area[i]:
                     best_area[i], uv_best[i], z_best[i] = area, uv_box[j], z_box[j]
-        valid = best_area > 0
+            across.append((area, f, ab, uv))
+        # Corners no face measured: across the edges of the best-seen face (largest markers),
+        # from its own pose. At the grasp the camera sees the top face cut by the image edge
+        # and the side face toward it edge-on (no marker readable there): the far side's
+        # bottom corners are in view but on no detected face.
+        for area, f, ab, uv in sorted(across, key=lambda entry: -entry[0])[:1]:
+            for i, uv_i, z_i in zip(*self._across(f, ab, uv)):
+                if best_area[i] == 0:
+                    best_area[i], uv_best[i], z_best[i] = -area, uv_i, z_i
+        valid = best_area != 0
         uv, z = uv_best, z_best
         valid &= ((uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
                   & (z >= self.min_depth_m)) if np.any(valid) else valid
@@ -393,8 +440,9 @@ def draw_detection(rgb, detection: MarkerDetection, intrinsics: CameraIntrinsics
         rvec, _ = cv2.Rodrigues(detection.X_CT.rotation().matrix())
         cv2.drawFrameAxes(image, intrinsics.K, None, rvec, detection.X_CT.translation(), 0.04)
     if label:
-        cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 2)
-        cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1)
+        cv2.rectangle(image, (0, 0), (12 + 10 * len(label), 28), (255, 255, 255), -1)
+        cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1,
+                    cv2.LINE_AA)
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 

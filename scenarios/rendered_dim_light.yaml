@@ -1,12 +1,12 @@
-# Illumination, dim light, rendered: the key light at 8 % and the fill at 3 % of full, so
-# the marker's white reads about 15 grey levels over 2 levels of read noise; the
-# illumination_dim motion.
+# Illumination, dim light, rendered: the key light at 8 %, the fill at 3 % and the ambient at
+# 2 % of full, so the marker's white reads about 15-25 grey levels over 2 levels of read noise;
+# the illumination_dim motion.
 # Frames (see dct_drake/scenario.py): world = robot base, +z up, table top at z = 0; the
 # target origin is the centre of the 6 cm box, so it rests on the table at z = 0.03.
 name: rendered_dim_light
 description: >-
-  Key light 0.08, fill 0.03 (rendered); -y at 3 cm/s for 2 s, a 2 cm sine in x and yaw at
-  10 deg/s for 2 s.
+  Key light 0.08, fill 0.03, ambient 0.02 (rendered); -y at 3 cm/s for 2 s, a 2 cm sine in
+  x and yaw at 10 deg/s for 2 s.
 category: illumination
 method: dct
 duration_s: 12.0
@@ -40,4 +40,5 @@ perception:
   rendered:
     light_intensity: 0.08  # of full
     fill_intensity: 0.03  # camera headlight
+    ambient_intensity: 0.02  # each of six axis lights
     image_noise_std: 2.0  # grey levels

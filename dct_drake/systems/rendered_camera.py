@@ -16,6 +16,7 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 from dct_drake import models
 from dct_drake.camera import CameraIntrinsics, CameraNoise
 from dct_drake.marker_detection import MarkerDetector, RenderedCamera, draw_detection
+from dct_drake.measurement import MeasurementGateParams
 from dct_drake.rendering import (
     RENDERER_NAME,
     add_rendered_scene,
@@ -23,6 +24,7 @@ from dct_drake.rendering import (
     render_engine_params,
 )
 
+MIN_KEYPOINTS = MeasurementGateParams().min_keypoints
 MAX_SAVED_LOSSES = 8
 """Frames kept at detection losses, at most (the first and the last are kept besides)."""
 
@@ -45,8 +47,8 @@ class RenderedCameraPerception(LeafSystem):
     ``RenderedCamera.capture``: the 8 box corners as keypoints, the PnP pose ``X_CT``, and
     the camera pose ``X_WC`` of ``robot_state``. ``frame`` is the newest frame delivered by
     now (None before the first delivery), as ``CameraPerception`` has it. With
-    ``save_frames`` the first frame, the first one of each detection loss (no pose after a
-    pose) and the last are kept with the detection drawn (``saved_frames``).
+    ``save_frames`` the first frame, the first one of each detection loss (no pose, or fewer
+    keypoints than the gate accepts, after a usable frame) and the last are kept with the detection drawn (``saved_frames``).
     """
 
     def __init__(self, *, plant, camera_frame, model_instance, camera, save_frames=True,
@@ -104,9 +106,11 @@ class RenderedCameraPerception(LeafSystem):
             entry = (None, image, detection, t)
             if not self._saved:
                 self._saved.append(("first",) + entry[1:])
-            elif self._had_pose and detection.X_CT is None and len(self._saved) <= MAX_SAVED_LOSSES:
+            # Usable: a pose and the gate's fewest keypoints (what the gate would accept).
+            usable = detection.X_CT is not None and frame.num_valid >= MIN_KEYPOINTS
+            if self._had_pose and not usable and len(self._saved) <= MAX_SAVED_LOSSES:
                 self._saved.append(("loss",) + entry[1:])
-            self._had_pose = detection.X_CT is not None
+            self._had_pose = usable
             self._last = entry
         delivered = [f for f in frames if f.t_delivery <= t]
         pending = [f for f in frames if f.t_delivery > t]
