@@ -8,27 +8,28 @@ corner at once, and measures the box corners as keypoints.
 
 Keypoints. The methods consume the 8 box corners (``target_motion.box_corners``) in the
 camera frame, labelled as that function orders them. A box corner is not a marker feature
-(each marker sits inside its face with a white margin), so the detected marker corners are
-mapped to box corners face by face, from image measurements only (no PnP pose):
+(each marker sits inside its grid cell with a white margin), so the detected marker corners
+are mapped to box corners face by face, from the image:
 
-- pixel: the homography from the face's plane to the image, fixed by its marker's 4
-  detected corners, applied to the face's 4 box corners (``cv2.getPerspectiveTransform``);
-- depth: with a depth image, the face's 4 marker corners back-projected with it (plus the
+- pixel: the homography from the face's plane to the image, fixed by its detected markers'
+  corners (``cv2.findHomography``), applied to the face's 4 corners;
+- depth: with a depth image, the face's marker corners back-projected with it (plus the
   stereo depth noise ``camera.CameraNoise`` models) fix an affine map from the face's plane
   to the camera frame, and the box corner's depth is that map's z there; without one, the
-  face's own pose from its marker (IPPE_SQUARE, monocular) gives it;
+  face's own pose from its markers (IPPE, monocular) gives it;
 - a face measures only its corners within 1.25 grid cells of a detected marker's corner
-  (short extrapolation);
+  (short extrapolation); a box corner on several such faces takes the face whose markers
+  look largest in the image; markers the pose left out as inconsistent (seen nearly
+  edge-on) are not used;
 - a box corner no detected face measures, in the image and not hidden by the box itself, is
-  placed by the pose of the best-seen face (the largest markers in the image) alone and the
-  box's edge lengths (the corners "across" that face: at the grasp the far side's bottom
-  corners, on a side face seen edge-on whose markers cannot be read); a box corner on several such faces takes the face whose markers look
-  largest in the image; markers the pose left out as inconsistent (seen nearly edge-on) are
-  not used; it is back-projected
-  from the averaged pixel and depth, as ``camera.SimulatedCamera`` does with its keypoints.
+  placed by the pose of the best-seen face alone and the box's edge lengths (the corners
+  "across" that face: at the grasp, the far side's bottom corners, on a side face seen
+  edge-on whose markers cannot be read);
+- each corner is back-projected from its pixel and depth, as ``camera.SimulatedCamera`` does
+  with its keypoints.
 
-Box corner i is valid when a face next to it was detected and the corner falls inside the
-image; it is a PnP inlier when the pose reprojects it within ``consistency_px``.
+A box corner is valid when measured so and inside the image (at ``min_depth_m`` or more); it
+is a PnP inlier when the joint pose reprojects it within ``consistency_px``.
 
 Frames follow OpenCV and Drake's ``RgbdSensor``: camera +z forward, +x right, +y down.
 """

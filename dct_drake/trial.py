@@ -196,7 +196,8 @@ def write_trial_outputs(result, out_dir, *, plots=True):
         import cv2
 
         for name, image in result.camera_frames:
-            cv2.imwrite(str(out_dir / f"camera_{name}.png"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+            cv2.imwrite(str(out_dir / f"camera_{name}.png"),
+                        cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
     if plots:
         from dct_drake.plots import plot_paths, plot_tracking_errors
 

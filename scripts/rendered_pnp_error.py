@@ -4,7 +4,8 @@ analytic camera model's; and the analytic pixel noise that matches the rendered 
 
 For ``--views`` random camera poses that see the box (``render_probe.random_views``: the box
 on the table, the camera 0.2-0.45 m away within 35 deg of straight down), at each key-light
-level (the fill and ambient light scaled with it, read noise fixed at the default 2 grey levels), the
+level (the fill and ambient light scaled with it, read noise fixed at the default 2 grey
+levels), the
 marker box is rendered (``render_probe.MarkerProbe``), detected and PnP solved
 (``marker_detection``), and the pose compared with the truth: detection rate, position error
 [mm] and rotation error [deg] of the detected views (median, 90th percentile). The analytic

@@ -42,13 +42,14 @@ class RenderedCameraPerception(LeafSystem):
         output_ports:
         - frame
 
-    At every frame period it reads ``color_image`` and, with ``use_depth``, ``depth_image``
-    (the ``RgbdSensor`` renders them then, from the current scene) and makes a ``dct_drake.camera.Frame`` with
-    ``RenderedCamera.capture``: the 8 box corners as keypoints, the PnP pose ``X_CT``, and
-    the camera pose ``X_WC`` of ``robot_state``. ``frame`` is the newest frame delivered by
-    now (None before the first delivery), as ``CameraPerception`` has it. With
-    ``save_frames`` the first frame, the first one of each detection loss (no pose, or fewer
-    keypoints than the gate accepts, after a usable frame) and the last are kept with the detection drawn (``saved_frames``).
+    At every frame period it reads ``color_image`` and, with ``use_depth``,
+    ``depth_image`` (the ``RgbdSensor`` renders them then, from the current scene) and makes
+    a ``dct_drake.camera.Frame`` with ``RenderedCamera.capture``: the 8 box corners as
+    keypoints, the PnP pose ``X_CT``, and the camera pose ``X_WC`` of ``robot_state``.
+    ``frame`` is the newest frame delivered by now (None before the first delivery), as
+    ``CameraPerception`` has it. With ``save_frames`` the first frame, the first one of each
+    detection loss (no pose, or fewer keypoints than the gate accepts, after a usable frame)
+    and the last are kept with the detection drawn (``saved_frames``).
     """
 
     def __init__(self, *, plant, camera_frame, model_instance, camera, save_frames=True,
