@@ -11,7 +11,9 @@ second of ``Simulator.AdvanceTo``, from the trial's metrics) and wall seconds. F
 rendered runs, the time inside the camera's frame captures is split into rendering (Drake's
 ``RgbdSensor``, VTK; what ``capture`` spends outside the next two), the sensor post-process
 (``rendering.expose``) and marker detection + PnP (``MarkerDetector.detect``), per frame
-(median over the repeats of each run's mean), beside the rest of the trial's step.
+(median over the repeats of each run's mean), beside the rest of the trial's step. Wall time
+depends on what else the machine runs; the CPU seconds (``time.process_time``, all of this
+process's threads) are printed beside it.
 """
 
 import argparse
@@ -31,17 +33,18 @@ class _Timer:
     """Accumulates the wall time of wrapped functions by name."""
 
     def __init__(self):
-        self.seconds, self.calls = {}, {}
+        self.seconds, self.cpu, self.calls = {}, {}, {}
 
     def wrap(self, owner, name, key):
         inner = getattr(owner, name)
 
         def timed(*args, **kwargs):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             try:
                 return inner(*args, **kwargs)
             finally:
                 self.seconds[key] = self.seconds.get(key, 0.0) + time.perf_counter() - start
+                self.cpu[key] = self.cpu.get(key, 0.0) + time.process_time() - start_cpu
                 self.calls[key] = self.calls.get(key, 0) + 1
 
         setattr(owner, name, timed)
@@ -73,30 +76,34 @@ def main():
     splits = []
     for repeat in range(args.repeats):
         for name, scenario in (("analytic", analytic), ("rendered", rendered)):
-            timer.seconds, timer.calls = {}, {}
-            start = time.perf_counter()
+            timer.seconds, timer.cpu, timer.calls = {}, {}, {}
+            start, start_cpu = time.perf_counter(), time.process_time()
             m = simulate_trial(scenario, args.method, seed=repeat).metrics
-            wall = time.perf_counter() - start
-            results[name].append((m.realtime_factor, wall))
+            wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
+            results[name].append((m.realtime_factor, wall, args.duration / cpu))
             if name == "rendered":
                 frames = max(timer.calls.get("capture", 0), 1)
                 capture = timer.seconds.get("capture", 0.0)
                 detect = timer.seconds.get("detect", 0.0)
                 expose = timer.seconds.get("expose", 0.0)
                 sim = args.duration / m.realtime_factor
+                cpu_capture = timer.cpu.get("capture", 0.0)
                 splits.append(dict(render=(capture - detect - expose) / frames,
                                    expose=expose / frames, detect=detect / frames,
-                                   rest=(sim - capture) / frames, frames=frames, sim=sim))
+                                   rest=(sim - capture) / frames, frames=frames, sim=sim,
+                                   render_cpu=(cpu_capture - timer.cpu.get("detect", 0.0)
+                                               - timer.cpu.get("expose", 0.0)) / frames))
             print(f"  repeat {repeat} {name}: {m.realtime_factor:.2f}x real time, wall "
                   f"{wall:.1f} s, {'success' if m.success else 'no success'}", flush=True)
 
     print(f"\n{args.method}, mixed disturbance, kinematic arm, {args.duration:g} s simulated, "
           f"frames at {args.frame_rate:g} Hz, median of {args.repeats}:")
-    print("| camera | real-time factor | wall s |")
-    print("|---|---:|---:|")
+    print("| camera | real-time factor | wall s | simulated s per CPU s (whole trial) |")
+    print("|---|---:|---:|---:|")
     for name, rows in results.items():
         print(f"| {name} | {statistics.median(r[0] for r in rows):.2f}x | "
-              f"{statistics.median(r[1] for r in rows):.1f} |")
+              f"{statistics.median(r[1] for r in rows):.1f} | "
+              f"{statistics.median(r[2] for r in rows):.2f} |")
     rtf = statistics.median(r[0] for r in results["rendered"])
     verdict = "meets" if rtf >= TARGET_REALTIME else "misses"
     print(f"\nrendered {verdict} the {TARGET_REALTIME:g}x real-time target ({rtf:.2f}x).")
@@ -111,6 +118,8 @@ def main():
                        ("detect", "ArUco detection + PnP + keypoints"),
                        ("rest", "everything else (arm, control, estimator)")):
         print(f"| {label} | {med[key] * 1e3:.1f} | {med[key] / per_frame:.0%} |")
+    print(f"rendering, CPU time of this process (VTK's llvmpipe threads included): "
+          f"{statistics.median(s['render_cpu'] for s in splits) * 1e3:.1f} ms per frame")
 
 
 if __name__ == "__main__":
