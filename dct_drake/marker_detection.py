@@ -314,31 +314,36 @@ class MarkerDetector:
             return None, math.nan, None
         return X_CT, rms, np.sqrt(np.mean(squared, axis=1))
 
-    def _face_depths(self, ab, uv, ab_box):
-        """Without a depth image: the depths of a face's box corners from the face's own pose
-        (IPPE on its markers' corners ``ab`` (k, 2) seen at ``uv`` (k, 2): a monocular
-        estimate of the face's plane)."""
+    def _face_plane_pose(self, ab, uv):
+        """(R_CF, p_CF) of a face's plane frame from its markers' corners ``ab`` (k, 2, in the
+        face's plane) seen at ``uv`` (k, 2): IPPE, a monocular estimate from that face alone;
+        None when it fails."""
         plane = np.column_stack([ab, np.zeros(len(ab))])
         ok, rvec, tvec = cv2.solvePnP(plane.reshape(-1, 1, 3), uv.reshape(-1, 1, 2),
                                       self.intrinsics.K, None, flags=cv2.SOLVEPNP_IPPE)
         if not ok:
             return None
-        R_CF, _ = cv2.Rodrigues(rvec)
-        p_CB = (R_CF @ np.column_stack([ab_box, np.zeros(4)]).T).T + tvec.reshape(1, 3)
+        return cv2.Rodrigues(rvec)[0], tvec.reshape(3)
+
+    def _face_depths(self, ab, uv, ab_box):
+        """Without a depth image: the depths of a face's box corners ``ab_box`` (4, 2) from
+        the face's own pose (a monocular estimate of the face's plane)."""
+        pose = self._face_plane_pose(ab, uv)
+        if pose is None:
+            return None
+        R_CF, p_CF = pose
+        p_CB = (R_CF @ np.column_stack([ab_box, np.zeros(4)]).T).T + p_CF
         return p_CB[:, 2]
 
     def _face_pose(self, f, ab, uv):
-        """X_CT from face f's own markers (IPPE on their corners ``ab`` seen at ``uv``), or
-        None: a monocular estimate from that face alone, for ``_across``."""
-        plane = np.column_stack([ab, np.zeros(len(ab))])
-        ok, rvec, tvec = cv2.solvePnP(plane.reshape(-1, 1, 3), uv.reshape(-1, 1, 2),
-                                      self.intrinsics.K, None, flags=cv2.SOLVEPNP_IPPE)
-        if not ok:
+        """X_CT from face f's own markers, or None, for ``_across``."""
+        pose = self._face_plane_pose(ab, uv)
+        if pose is None:
             return None
-        R_CF, _ = cv2.Rodrigues(rvec)
+        R_CF, p_CF = pose
         c, n, a, b = self.model.face_frame(f)
         X_TF = RigidTransform(RotationMatrix(np.column_stack([a, b, n])), c)
-        return RigidTransform(RotationMatrix(R_CF), tvec.reshape(3)).multiply(X_TF.inverse())
+        return RigidTransform(RotationMatrix(R_CF), p_CF).multiply(X_TF.inverse())
 
     def _across(self, f, ab, uv):
         """Box corners across face f (the opposite face's 4), placed by f's own pose and the

@@ -10,9 +10,7 @@ target's draws do not change when obstacles are added.
 
 import numpy as np
 
-from pydrake.math import RigidTransform, RotationMatrix
-
-from dct_drake.target_motion import TargetMotion, _scaled_segment
+from dct_drake.target_motion import randomized_script
 
 OBSTACLE_SPAWN_KEY = 0x0B57AC
 """First entry of an obstacle's two-entry spawn key (the target's is 0x7A76E7)."""
@@ -28,22 +26,11 @@ def obstacle_motion(obstacle, seed, index):
 
     With zero randomization it is the motion as written; a static obstacle's is constant.
     """
-    r = obstacle.randomization
     rng = np.random.default_rng(
         np.random.SeedSequence(entropy=int(seed), spawn_key=(OBSTACLE_SPAWN_KEY, int(index)))
     )
-    # The same draw layout as the target's randomization.
-    scale = 1.0 + r.speed_scale * rng.uniform(-1.0, 1.0)
-    shift = r.time_shift_s * rng.uniform(-1.0, 1.0)
-    offset = r.initial_offset_m * rng.uniform(-1.0, 1.0, 2)
-    yaw = np.deg2rad(r.initial_yaw_deg) * rng.uniform(-1.0, 1.0)
-    X_WO0 = obstacle.pose.GetDeterministicValue()
-    X_WO0 = RigidTransform(
-        RotationMatrix.MakeZRotation(yaw) @ X_WO0.rotation(),
-        X_WO0.translation() + np.array([offset[0], offset[1], 0.0]),
-    )
-    segments = [_scaled_segment(s, scale, shift) for s in obstacle.motion]
-    return TargetMotion(X_WO0, segments, size=obstacle.size)
+    return randomized_script(obstacle.pose.GetDeterministicValue(), obstacle.motion,
+                             size=obstacle.size, randomization=obstacle.randomization, rng=rng)
 
 
 def moving_obstacle_motions(obstacles, seed):

@@ -203,22 +203,28 @@ def randomized_motion(target: TargetConfig, seed: int) -> TargetMotion:
 
     With zero randomization this is ``TargetMotion.from_config(target)`` exactly.
     """
-    r = target.randomization
     rng = np.random.default_rng(
         np.random.SeedSequence(entropy=int(seed), spawn_key=RANDOMIZATION_SPAWN_KEY)
     )
-    # A fixed draw layout, so each quantity depends only on the seed.
+    return randomized_script(target.initial_pose.GetDeterministicValue(), target.motion,
+                             size=target.size, randomization=target.randomization, rng=rng)
+
+
+def randomized_script(X_W0, segments, *, size, randomization, rng) -> TargetMotion:
+    """The motion of a box starting at X_W0 (scripted by ``segments``) for one attempt:
+    ``randomization`` (a ``MotionRandomization``) drawn from ``rng``, in a fixed draw layout
+    so that each quantity depends only on the stream (speed scale, time shift, start offset in
+    x and y, start yaw)."""
+    r = randomization
     scale = 1.0 + r.speed_scale * rng.uniform(-1.0, 1.0)
     shift = r.time_shift_s * rng.uniform(-1.0, 1.0)
     offset = r.initial_offset_m * rng.uniform(-1.0, 1.0, 2)
     yaw = np.deg2rad(r.initial_yaw_deg) * rng.uniform(-1.0, 1.0)
-    X_WT0 = target.initial_pose.GetDeterministicValue()
-    X_WT0 = RigidTransform(
-        RotationMatrix.MakeZRotation(yaw) @ X_WT0.rotation(),
-        X_WT0.translation() + np.array([offset[0], offset[1], 0.0]),
+    X_W0 = RigidTransform(
+        RotationMatrix.MakeZRotation(yaw) @ X_W0.rotation(),
+        X_W0.translation() + np.array([offset[0], offset[1], 0.0]),
     )
-    segments = [_scaled_segment(s, scale, shift) for s in target.motion]
-    return TargetMotion(X_WT0, segments, size=target.size)
+    return TargetMotion(X_W0, [_scaled_segment(s, scale, shift) for s in segments], size=size)
 
 
 def _scaled_segment(segment, scale, shift):

@@ -122,16 +122,26 @@ class CameraPerception(LeafSystem):
         # error continues from it).
         frame = self._camera.capture(t, self._X_WC(context), p_WK, p_TK=self._p_TK,
                                      queue=False, previous=frames[-1] if frames else None)
-        delivered = [f for f in frames if f.t_delivery <= t]
-        pending = [f for f in frames if f.t_delivery > t]
-        kept = tuple(delivered[-1:] + pending + [frame])
-        state.get_mutable_abstract_state(self._frames_index).set_value(Shared(kept))
+        state.get_mutable_abstract_state(self._frames_index).set_value(
+            Shared(frames_in_flight(frames, frame, t)))
 
     def _calc_frame(self, context, output):
-        t = context.get_time()
         frames = context.get_abstract_state(self._frames_index).get_value().value
-        delivered = [f for f in frames if f.t_delivery <= t]
-        output.set_value(delivered[-1] if delivered else None)
+        output.set_value(delivered_frame(frames, context.get_time()))
+
+
+def frames_in_flight(frames, frame, t):
+    """The frames a camera keeps at time t (s) after capturing ``frame``: the newest one
+    delivered by t, those still in flight, and ``frame``, oldest first."""
+    delivered = [f for f in frames if f.t_delivery <= t]
+    pending = [f for f in frames if f.t_delivery > t]
+    return tuple(delivered[-1:] + pending + [frame])
+
+
+def delivered_frame(frames, t):
+    """The newest of ``frames`` delivered by time t (s), or None."""
+    delivered = [f for f in frames if f.t_delivery <= t]
+    return delivered[-1] if delivered else None
 
 
 class TargetEstimator(LeafSystem):

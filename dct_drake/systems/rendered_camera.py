@@ -23,6 +23,8 @@ from dct_drake.rendering import (
     make_rgbd_sensor,
     render_engine_params,
 )
+from dct_drake.systems.perception import delivered_frame, frames_in_flight
+from dct_drake.systems.shared_state import Shared
 
 MIN_KEYPOINTS = MeasurementGateParams().min_keypoints
 MAX_SAVED_LOSSES = 8
@@ -69,7 +71,7 @@ class RenderedCameraPerception(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("robot_state", nx)
         self._color_port = self.DeclareAbstractInputPort("color_image", Value(ImageRgba8U()))
         self._depth_port = self.DeclareAbstractInputPort("depth_image", Value(ImageDepth32F()))
-        self._frames_index = self.DeclareAbstractState(Value[object](()))
+        self._frames_index = self.DeclareAbstractState(Value[object](Shared(())))
         period = 1.0 / camera.scheduler.frame_rate_hz
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._capture)
         self.DeclareAbstractOutputPort("frame", lambda: Value[object](None), self._calc_frame)
@@ -96,7 +98,7 @@ class RenderedCameraPerception(LeafSystem):
 
     def _capture(self, context, state):
         t = context.get_time()
-        frames = context.get_abstract_state(self._frames_index).get_value()
+        frames = context.get_abstract_state(self._frames_index).get_value().value
         if not frames:  # A new simulation.
             self._saved, self._last, self._had_pose = [], None, False
         frame, image, detection = self._camera.capture(
@@ -113,16 +115,12 @@ class RenderedCameraPerception(LeafSystem):
                 self._saved.append(("loss",) + entry[1:])
             self._had_pose = usable
             self._last = entry
-        delivered = [f for f in frames if f.t_delivery <= t]
-        pending = [f for f in frames if f.t_delivery > t]
-        kept = tuple(delivered[-1:] + pending + [frame])
-        state.get_mutable_abstract_state(self._frames_index).set_value(kept)
+        state.get_mutable_abstract_state(self._frames_index).set_value(
+            Shared(frames_in_flight(frames, frame, t)))
 
     def _calc_frame(self, context, output):
-        t = context.get_time()
-        frames = context.get_abstract_state(self._frames_index).get_value()
-        delivered = [f for f in frames if f.t_delivery <= t]
-        output.set_value(delivered[-1] if delivered else None)
+        frames = context.get_abstract_state(self._frames_index).get_value().value
+        output.set_value(delivered_frame(frames, context.get_time()))
 
 
 def make_rendered_camera(perception, *, model, seed):
