@@ -121,6 +121,7 @@ class PoseKalmanFilter:
         self._P01 = np.zeros(6)
         self._P11 = np.zeros(6)
         self._r = _per_axis(self.params.initial_variance)
+        self._r_nis = None
         self.num_updates = 0
         self.num_maneuvers = 0
         self.num_outliers = 0
@@ -153,9 +154,16 @@ class PoseKalmanFilter:
             self._P11 = np.zeros(6)
         self.num_updates = 1
 
-    def set_measurement_variance(self, r):
-        """Uses ``r`` (6, [w; v] order) as the measurement variance from now on."""
-        self._r = np.maximum(np.asarray(r, dtype=float), self._r_min)
+    def set_measurement_variance(self, r, *, inflation=1.0):
+        """Uses ``r`` (6, [w; v] order) as the measurement variance from now on.
+
+        ``inflation`` (>= 1) multiplies it for the gains and the covariance but not for the
+        normalized innovation: with time-correlated noise of marginal variance r, the mean
+        of n frames has the variance of n / inflation independent ones, while one frame's
+        innovation still has variance r."""
+        r = np.maximum(np.asarray(r, dtype=float), self._r_min)
+        self._r = r * float(inflation)
+        self._r_nis = r if inflation != 1.0 else None
 
     def _propagate(self, dt):
         """(R, p, P00, P01, P11) predicted dt seconds ahead (nothing is stored)."""
@@ -194,7 +202,8 @@ class PoseKalmanFilter:
         R, p, P00, P01, P11 = self._propagate(dt)
         nu = np.concatenate([rotation_vector(R_m @ R.T), p_m - p])
         S = P00 + self._r
-        self.last_nis = float(np.mean(nu * nu / S))
+        S_nis = S if self._r_nis is None else P00 + self._r_nis
+        self.last_nis = float(np.mean(nu * nu / S_nis))
         gate = self.params.gate_sigma
         gated = gate is not None and bool(np.any(nu * nu > gate**2 * S))
         # One innovation beyond the gate is an outlier (PnP has heavy tails) and is left
@@ -248,6 +257,145 @@ class PoseKalmanFilter:
         return np.concatenate([[self._t], self._p, rotation_vector(self._R), self._V, self._r])
 
 
+class NoiseCorrelationEstimator:
+    """The lag-one correlation rho and the marginal variance r of a pose measurement's noise,
+    from the differences of successive frames; numpy only.
+
+    A learned keypoint detector's error persists over frames (AR(1)-like: the noise of frame
+    k is rho times that of frame k-1 plus a fresh part). Per axis of the 6 tangent
+    coordinates (rotation vector of ``R_k R_{k-1}^T``, position difference; world frame),
+    with d_k the difference of frames k-1 and k and v the mean of the ``velocity_frames``
+    differences before d_{k-1} (the target's own motion, so that a constant velocity does
+    not count as noise):
+
+        e1 = d_k - v,   e2 = d_k + d_{k-1} - 2 v.
+
+    Both are fixed linear combinations of the last frames, so under AR(1) noise their
+    variances are D1 = r c1(rho) and D2 = r c2(rho), with c1, c2 computed exactly from the
+    combination's coefficients; rho is read off the measured D2 / D1 (a monotone function
+    of rho, tabulated once) and r = D1 / c1(rho). D1 and D2 are exponentially weighted means
+    (``time_constant_s``); a difference beyond ``gate_sigma`` of its estimate (a step, a
+    reacquisition, an outlier) is left out and restarts the velocity. Only frames one frame
+    period apart (the smallest spacing seen) are used, so that dropped frames do not mix
+    spacings. rho is pooled over the 6 axes (mean of their ratios), clipped to
+    [0, ``max_correlation``], and valid after ``min_frames`` differences.
+
+    Written by hand: what is needed is two running moments of a difference sequence.
+    """
+
+    def __init__(self, *, time_constant_s=2.0, velocity_frames=8, gate_sigma=5.0,
+                 max_correlation=0.9, min_frames=15):
+        for name, value in (("time_constant_s", time_constant_s), ("gate_sigma", gate_sigma)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"NoiseCorrelationEstimator.{name}: must be finite and > 0, "
+                                 f"got {value!r}")
+        if not 0 <= max_correlation < 1:
+            raise ValueError(f"NoiseCorrelationEstimator.max_correlation: must be in [0, 1), "
+                             f"got {max_correlation!r}")
+        if int(velocity_frames) < 1 or int(min_frames) < 1:
+            raise ValueError("NoiseCorrelationEstimator: velocity_frames and min_frames "
+                             "must be >= 1")
+        self.time_constant_s = float(time_constant_s)
+        self.velocity_frames = int(velocity_frames)
+        self.gate_sigma = float(gate_sigma)
+        self.max_correlation = float(max_correlation)
+        self.min_frames = int(min_frames)
+        self._rho_grid, self._ratio_grid, self._c1_grid = self._calibration()
+        self.reset()
+
+    def _calibration(self):
+        """c2(rho) / c1(rho) and c1(rho) on a grid of rho, from the coefficients of e1, e2
+        on the frames z_{k-W-2} .. z_k (W = ``velocity_frames``)."""
+        W = self.velocity_frames
+        n = W + 3
+
+        def d(j):
+            c = np.zeros(n)
+            c[j] += 1.0
+            c[j - 1] -= 1.0
+            return c
+
+        k = n - 1
+        v = sum(d(j) for j in range(k - 1 - W, k - 1)) / W
+        a, b = d(k) - v, d(k) + d(k - 1) - 2.0 * v
+        rho = np.linspace(0.0, 0.99, 100)
+        lags = np.abs(np.subtract.outer(np.arange(n), np.arange(n)))
+        c1 = np.array([a @ (x**lags) @ a for x in rho])
+        c2 = np.array([b @ (x**lags) @ b for x in rho])
+        ratio = c2 / c1
+        assert np.all(np.diff(ratio) > 0), "NoiseCorrelationEstimator: ratio not monotone"
+        return rho, ratio, c1
+
+    def reset(self):
+        self._last = None  # (t, R, p) of the last frame
+        self._period = None
+        self._diffs = []  # the last differences at one period
+        self._D1 = None
+        self._D2 = None
+        self.num_frames = 0
+
+    @property
+    def ready(self):
+        return self.num_frames >= self.min_frames
+
+    @property
+    def correlation(self):
+        """rho (lag one frame period), 0 before ``ready``."""
+        if not self.ready:
+            return 0.0
+        ratio = float(np.mean(self._D2 / np.maximum(self._D1, 1e-30)))
+        rho = float(np.interp(ratio, self._ratio_grid, self._rho_grid))
+        return min(rho, self.max_correlation)
+
+    @property
+    def inflation(self):
+        """(1 + rho) / (1 - rho): how many frames count as one independent one."""
+        rho = self.correlation
+        return (1.0 + rho) / (1.0 - rho)
+
+    @property
+    def variance(self):
+        """Marginal variance r per axis ([w; v] order), or None before ``ready``."""
+        if not self.ready:
+            return None
+        return self._D1 / float(np.interp(self.correlation, self._rho_grid, self._c1_grid))
+
+    def update(self, t, R, p):
+        """Takes a frame of capture time ``t`` (s): rotation ``R`` (3x3) and position ``p``."""
+        R = np.asarray(R, dtype=float)
+        p = np.asarray(p, dtype=float)
+        last, self._last = self._last, (float(t), R.copy(), p.copy())
+        if last is None:
+            return
+        dt = float(t) - last[0]
+        if dt <= 1e-9:
+            return
+        if self._period is None or dt < 0.9 * self._period:
+            self._period = dt
+            self._diffs = []
+        if dt > 1.1 * self._period:
+            self._diffs = []  # a dropped frame: start the velocity over
+            return
+        d = np.concatenate([rotation_vector(R @ last[1].T), p - last[2]])
+        W = self.velocity_frames
+        if len(self._diffs) >= W + 1:
+            v = np.mean(self._diffs[-W - 1:-1], axis=0)
+            e1 = d - v
+            if self._D1 is not None and np.any(e1 * e1 > self.gate_sigma**2 * self._D1):
+                self._diffs = []
+                return
+            e2 = d + self._diffs[-1] - 2.0 * v
+            alpha = 1.0 - math.exp(-dt / self.time_constant_s)
+            if self._D1 is None:
+                self._D1, self._D2 = e1 * e1, e2 * e2
+            else:
+                self._D1 += alpha * (e1 * e1 - self._D1)
+                self._D2 += alpha * (e2 * e2 - self._D2)
+            self.num_frames += 1
+        self._diffs.append(d)
+        del self._diffs[:-W - 1]
+
+
 class GoalFilter:
     """Two ``PoseKalmanFilter`` models run side by side, the output taken from the one that
     fits: an *agile* constant-velocity one (``agile`` parameters, with the maneuver gate) and
@@ -265,7 +413,8 @@ class GoalFilter:
     """
 
     def __init__(self, *, agile=None, steady=None, nis_threshold=1.5, nis_frames=10,
-                 min_steady_frames=30, disagreement_sigma=3.0):
+                 min_steady_frames=30, disagreement_sigma=3.0, correlated_noise=False,
+                 correlation=None, correlated_disagreement_sigma=4.0):
         self.agile = PoseKalmanFilter(agile)
         self.steady = PoseKalmanFilter(steady if steady is not None else GoalFilterParams(
             process_noise=(1e-6, 1e-8), gate_sigma=None, constant_velocity=False))
@@ -275,11 +424,17 @@ class GoalFilter:
         self._nis_weight = 1.0 / max(1.0, float(nis_frames))
         self.min_steady_frames = int(min_steady_frames)
         self.disagreement_sigma = float(disagreement_sigma)
+        self.correlated_noise = bool(correlated_noise)
+        self.correlated_disagreement_sigma = float(correlated_disagreement_sigma)
+        self.correlation = (correlation if correlation is not None
+                            else NoiseCorrelationEstimator())
         self.reset()
 
     def reset(self):
         self.agile.reset()
         self.steady.reset()
+        self.correlation.reset()
+        self._inflation = 1.0
         self._nis = 0.0
         self._steady_frames = 0
         self.num_restarts = 0
@@ -301,12 +456,22 @@ class GoalFilter:
         """Takes the measurement ``X_meas`` of capture time ``t`` (s)."""
         first = not self.agile.initialized
         self.agile.update(t, X_meas)
+        if self.correlated_noise:
+            X = X_meas if isinstance(X_meas, RigidTransform) else RigidTransform(X_meas)
+            self.correlation.update(t, X.rotation().matrix(), X.translation())
         if first:
             self.steady.copy_from(self.agile)
             return
-        self.steady.set_measurement_variance(self.agile.measurement_variance)
+        self._inflation = 1.0
+        if self.correlated_noise and self.correlation.ready:
+            self._inflation = self.correlation.inflation
+            r = np.maximum(self.agile.measurement_variance, self.correlation.variance)
+            self.steady.set_measurement_variance(r, inflation=self._inflation)
+        else:
+            self.steady.set_measurement_variance(self.agile.measurement_variance)
         self.steady.update(t, X_meas)
-        self._nis += self._nis_weight * (self.steady.last_nis - self._nis)
+        # Correlated innovations: the same evidence takes ``inflation`` times the frames.
+        self._nis += self._nis_weight / self._inflation * (self.steady.last_nis - self._nis)
         self._steady_frames += 1
         if self._nis > self.nis_threshold or self._disagree(t):
             self.steady.copy_from(self.agile)
@@ -322,8 +487,12 @@ class GoalFilter:
         delta = np.concatenate([rotation_vector(a.X.rotation().matrix()
                                                 @ s.X.rotation().matrix().T),
                                 a.X.translation() - s.X.translation()])
-        return bool(np.any(delta * delta > self.disagreement_sigma**2
-                           * (a.sigma**2 + s.sigma**2)))
+        # With correlated noise the agile model's own sigma is that of white noise; its
+        # estimate wanders as the mean of fewer independent frames.
+        sigma = (self.disagreement_sigma if self._inflation == 1.0
+                 else max(self.disagreement_sigma, self.correlated_disagreement_sigma))
+        return bool(np.any(delta * delta > sigma**2
+                           * (self._inflation * a.sigma**2 + s.sigma**2)))
 
     def predict(self, t):
         """The ``GoalEstimate`` at time ``t`` of the model in use, or None before the first
@@ -345,5 +514,6 @@ def latest_capture_time(t_seen, *, frame_rate_hz, latency_s, delay_s=0.0):
 
 
 __all__ = [
-    "GoalEstimate", "GoalFilter", "GoalFilterParams", "PoseKalmanFilter", "latest_capture_time",
+    "GoalEstimate", "GoalFilter", "GoalFilterParams", "NoiseCorrelationEstimator",
+    "PoseKalmanFilter", "latest_capture_time",
 ]

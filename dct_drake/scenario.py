@@ -238,6 +238,10 @@ class DctTrackerConfig:
     goal_filter: bool = True
     """Drive the generator with the constant-velocity SE(3) estimate of the perceived goal,
     predicted to the present (``dct_drake.goal_filter``), not with the raw goal."""
+    correlated_noise: bool = True
+    """The goal filter estimates the time correlation of the measurement noise
+    (``goal_filter.NoiseCorrelationEstimator``) and averages a target at rest accordingly;
+    False: it treats the noise as white (method ``dct-white-noise-filter``)."""
     feedforward: bool = True
     """Command the control point's own velocity plus ``feedback_gain`` times the remaining
     error; False: the paper's law (the step to the control point in one tick)."""

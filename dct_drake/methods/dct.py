@@ -16,6 +16,7 @@ Two generations:
 """
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dct_drake.demos import load_demonstration
-from dct_drake.goal_filter import latest_capture_time
+from dct_drake.goal_filter import GoalFilter, latest_capture_time
 from dct_drake.methods.common import add_diff_ik, camera_in_gripper, export_diff_ik
 from dct_drake.primitive import DctParams, DctPrimitive
 from dct_drake.systems.control_laws import (
@@ -169,7 +170,11 @@ def _make_tracker(inputs, *, law="pose", **overrides):
     if config.goal_filter:
         goal = builder.AddNamedSystem(
             "goal_filter",
-            GoalFilterSystem(period_s=period, capture_time=goal_capture_time(scenario)),
+            GoalFilterSystem(
+                period_s=period, capture_time=goal_capture_time(scenario),
+                make_filter=functools.partial(
+                    GoalFilter, correlated_noise=config.correlated_noise),
+            ),
         )
         builder.Connect(goal.GetOutputPort("X_WGoal_filtered"), tracker.GetInputPort("X_WGoal"))
         builder.Connect(goal.GetOutputPort("V_WGoal"), tracker.GetInputPort("V_WGoal"))
@@ -230,6 +235,11 @@ def make_dct_keypoint_controller(inputs):
 def make_dct_no_filter_controller(inputs):
     """Ablation: ``dct`` driven by the raw perceived goal."""
     return _make_tracker(inputs, goal_filter=False)
+
+
+def make_dct_white_noise_filter_controller(inputs):
+    """Ablation: ``dct`` with the goal filter treating the measurement noise as white."""
+    return _make_tracker(inputs, correlated_noise=False)
 
 
 def make_dct_no_feedforward_controller(inputs):
