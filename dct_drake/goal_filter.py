@@ -381,17 +381,18 @@ class NoiseCorrelationEstimator:
         if len(self._diffs) >= W + 1:
             v = np.mean(self._diffs[-W - 1:-1], axis=0)
             e1 = d - v
-            if self._D1 is not None and np.any(e1 * e1 > self.gate_sigma**2 * self._D1):
+            if self.ready and np.any(e1 * e1 > self.gate_sigma**2 * self._D1):
                 self._diffs = []
                 return
             e2 = d + self._diffs[-1] - 2.0 * v
-            alpha = 1.0 - math.exp(-dt / self.time_constant_s)
+            self.num_frames += 1
+            # A plain mean over the first frames, then the exponential one.
+            alpha = max(1.0 - math.exp(-dt / self.time_constant_s), 1.0 / self.num_frames)
             if self._D1 is None:
                 self._D1, self._D2 = e1 * e1, e2 * e2
             else:
                 self._D1 += alpha * (e1 * e1 - self._D1)
                 self._D2 += alpha * (e2 * e2 - self._D2)
-            self.num_frames += 1
         self._diffs.append(d)
         del self._diffs[:-W - 1]
 

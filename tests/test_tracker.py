@@ -2,6 +2,7 @@
 SE(3) rule, executed-loop bound, and the reproduction of the paper's version."""
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -9,7 +10,12 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from dct_drake.analysis.bound_check import executed_bound
-from dct_drake.goal_filter import GoalFilter, PoseKalmanFilter, latest_capture_time
+from dct_drake.goal_filter import (
+    GoalFilter,
+    NoiseCorrelationEstimator,
+    PoseKalmanFilter,
+    latest_capture_time,
+)
 from dct_drake.methods.dct import fit_scenario_primitive
 from dct_drake.models import scenarios_dir
 from dct_drake.poses import rotation_from_vector
@@ -34,7 +40,8 @@ def _moving_pose(t, p0, v, R0, w):
 # --- Goal filter. -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("make", [PoseKalmanFilter, GoalFilter])
+@pytest.mark.parametrize("make", [
+    PoseKalmanFilter, GoalFilter, functools.partial(GoalFilter, correlated_noise=True)])
 def test_filter_tracks_constant_velocity_goal_without_lag(make):
     p0, v = np.array([0.6, 0.0, 0.1]), np.array([0.03, -0.02, 0.01])
     R0 = RollPitchYaw(0.1, -0.2, 0.3).ToRotationMatrix().matrix()
@@ -72,8 +79,9 @@ def test_filter_averages_noise_of_a_static_goal():
     assert np.mean(filtered) < 0.4 * np.mean(raw)
 
 
-def test_filter_follows_a_step_within_a_few_frames():
-    f = GoalFilter()
+@pytest.mark.parametrize("correlated_noise", [False, True])
+def test_filter_follows_a_step_within_a_few_frames(correlated_noise):
+    f = GoalFilter(correlated_noise=correlated_noise)
     X0 = RigidTransform([0.6, 0.0, 0.1])
     X1 = RigidTransform([0.6, -0.03, 0.1])
     for k in range(60):
@@ -81,6 +89,84 @@ def test_filter_follows_a_step_within_a_few_frames():
     for k in range(60, 66):
         f.update(k / 30, X1)
     assert np.linalg.norm(f.predict(66 / 30).X.translation() - X1.translation()) < 3e-3
+
+
+def _ar1(rng, n, rho, sigma, dim=3):
+    """n samples of AR(1) noise with lag-one coefficient rho and marginal std sigma."""
+    e = np.zeros((n, dim))
+    e[0] = rng.normal(0, sigma, dim)
+    for k in range(1, n):
+        e[k] = rho * e[k - 1] + rng.normal(0, sigma * np.sqrt(1 - rho**2), dim)
+    return e
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.8])
+def test_noise_correlation_estimate_on_a_moving_goal(rho):
+    # 10 s of 30 Hz frames of a goal moving at a constant twist, with AR(1) noise of 10 mrad
+    # and 2 mm: rho within 0.05 and the noise's std within 30 %, the motion not counted.
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        n = 300
+        e_rot, e_pos = _ar1(rng, n, rho, 0.01), _ar1(rng, n, rho, 0.002)
+        R0 = RollPitchYaw(np.pi, 0, 0.4).ToRotationMatrix().matrix()
+        estimator = NoiseCorrelationEstimator()
+        for k in range(n):
+            t = k / 30
+            estimator.update(t, rotation_from_vector(e_rot[k] + np.array([0, 0.05, 0.2]) * t)
+                             @ R0, np.array([0.6, 0.0, 0.1]) + np.array([0.03, -0.02, 0]) * t
+                             + e_pos[k])
+        assert estimator.correlation == pytest.approx(rho, abs=0.05)
+        ratio = np.sqrt(estimator.variance) / np.repeat([0.01, 0.002], 3)
+        assert np.all(np.abs(ratio - 1) < 0.3), ratio
+
+
+def _static_errors(correlated_noise, rho, seed):
+    """Orientation (rad) and position (m) errors of the filtered goal (predicted 40 ms ahead)
+    and of the raw one over 6-11 s of a static goal seen at 30 Hz with AR(1) noise of
+    12 mrad and 2 mm (the learned-keypoint camera's PnP goal at rest)."""
+    rng = np.random.default_rng(seed)
+    n = 330
+    e_rot, e_pos = _ar1(rng, n, rho, 0.012), _ar1(rng, n, rho, 0.002)
+    X = RigidTransform(RollPitchYaw(np.pi, 0, 0.4), [0.6, 0.05, 0.13])
+    f = GoalFilter(correlated_noise=correlated_noise)
+    errors = []
+    for k in range(n):
+        t = k / 30
+        f.update(t, RigidTransform(RotationMatrix(rotation_from_vector(e_rot[k])
+                                                  @ X.rotation().matrix()),
+                                   X.translation() + e_pos[k]))
+        if t > 6:
+            X_f = f.predict(t + 0.04).X
+            errors.append([
+                X.rotation().inverse().multiply(X_f.rotation()).ToAngleAxis().angle(),
+                np.linalg.norm(X_f.translation() - X.translation()),
+                np.linalg.norm(e_rot[k]), np.linalg.norm(e_pos[k])])
+    return np.array(errors)
+
+
+def test_filter_averages_time_correlated_noise_of_a_static_goal():
+    # rho = 0.8 between frames: treated as white, the filter's estimate is worse than the
+    # raw goal (it restarts its average and follows the slow noise); with the correlation
+    # estimated it averages: the mean orientation error below 0.5 of the raw one in each
+    # of 5 seeds (measured 0.17-0.48), its largest below 0.015 rad (APE 0.021; the grasp
+    # tolerance is 0.05), and the mean position error below 0.75 of the raw one.
+    for seed in range(5):
+        white = _static_errors(False, 0.8, seed)
+        correlated = _static_errors(True, 0.8, seed)
+        raw_rot, raw_pos = correlated[:, 2].mean(), correlated[:, 3].mean()
+        assert white[:, 0].mean() > 1.0 * raw_rot
+        assert correlated[:, 0].mean() < 0.5 * raw_rot
+        assert correlated[:, 0].max() < 0.015
+        assert correlated[:, 1].mean() < 0.75 * raw_pos
+
+
+def test_correlated_noise_filter_still_averages_white_noise():
+    # rho = 0: the estimate of rho stays near 0, and the average is as good as the white
+    # model's (mean orientation error below 0.2 of the raw one in each seed).
+    for seed in range(5):
+        errors = _static_errors(True, 0.0, seed)
+        assert errors[:, 0].mean() < 0.2 * errors[:, 2].mean()
+        assert errors[:, 1].mean() < 0.2 * errors[:, 3].mean()
 
 
 def test_capture_time_from_the_camera_schedule():
