@@ -157,13 +157,14 @@ class PoseKalmanFilter:
     def set_measurement_variance(self, r, *, inflation=1.0):
         """Uses ``r`` (6, [w; v] order) as the measurement variance from now on.
 
-        ``inflation`` (>= 1) multiplies it for the gains and the covariance but not for the
-        normalized innovation: with time-correlated noise of marginal variance r, the mean
-        of n frames has the variance of n / inflation independent ones, while one frame's
-        innovation still has variance r."""
+        ``inflation`` (>= 1, a scalar or 6 values) multiplies it for the gains and the
+        covariance but not for the normalized innovation: with time-correlated noise of
+        marginal variance r, the mean of n frames has the variance of n / inflation
+        independent ones, while one frame's innovation still has variance r."""
         r = np.maximum(np.asarray(r, dtype=float), self._r_min)
-        self._r = r * float(inflation)
-        self._r_nis = r if inflation != 1.0 else None
+        inflation = np.broadcast_to(np.asarray(inflation, dtype=float), r.shape)
+        self._r = r * inflation
+        self._r_nis = None if np.all(inflation == 1.0) else r
 
     def _propagate(self, dt):
         """(R, p, P00, P01, P11) predicted dt seconds ahead (nothing is stored)."""
@@ -277,13 +278,13 @@ class NoiseCorrelationEstimator:
     (``time_constant_s``); a difference beyond ``gate_sigma`` of its estimate (a step, a
     reacquisition, an outlier) is left out and restarts the velocity. Only frames one frame
     period apart (the smallest spacing seen) are used, so that dropped frames do not mix
-    spacings. rho is pooled over the 6 axes (mean of their ratios), clipped to
+    spacings. rho is pooled over the 6 axes (the median of their ratios), clipped to
     [0, ``max_correlation``], and valid after ``min_frames`` differences.
 
     Written by hand: what is needed is two running moments of a difference sequence.
     """
 
-    def __init__(self, *, time_constant_s=2.0, velocity_frames=8, gate_sigma=5.0,
+    def __init__(self, *, time_constant_s=4.0, velocity_frames=8, gate_sigma=5.0,
                  max_correlation=0.9, min_frames=15):
         for name, value in (("time_constant_s", time_constant_s), ("gate_sigma", gate_sigma)):
             if not (math.isfinite(value) and value > 0):
@@ -334,6 +335,12 @@ class NoiseCorrelationEstimator:
         self._D2 = None
         self.num_frames = 0
 
+    def restart_differences(self):
+        """Forgets the frames (not the moments): the next differences start afresh, for a
+        frame that is not noise (a step, an outlier)."""
+        self._last = None
+        self._diffs = []
+
     @property
     def ready(self):
         return self.num_frames >= self.min_frames
@@ -343,7 +350,7 @@ class NoiseCorrelationEstimator:
         """rho (lag one frame period), 0 before ``ready``."""
         if not self.ready:
             return 0.0
-        ratio = float(np.mean(self._D2 / np.maximum(self._D1, 1e-30)))
+        ratio = float(np.median(self._D2 / np.maximum(self._D1, 1e-30)))
         rho = float(np.interp(ratio, self._ratio_grid, self._rho_grid))
         return min(rho, self.max_correlation)
 
@@ -415,7 +422,8 @@ class GoalFilter:
 
     def __init__(self, *, agile=None, steady=None, nis_threshold=1.5, nis_frames=10,
                  min_steady_frames=30, disagreement_sigma=3.0, correlated_noise=False,
-                 correlation=None, correlated_disagreement_sigma=4.0):
+                 correlation=None, correlated_disagreement_sigma=4.0,
+                 correlated_nis_threshold=2.5, correlation_ramp=(0.15, 0.35)):
         self.agile = PoseKalmanFilter(agile)
         self.steady = PoseKalmanFilter(steady if steady is not None else GoalFilterParams(
             process_noise=(1e-6, 1e-8), gate_sigma=None, constant_velocity=False))
@@ -427,6 +435,12 @@ class GoalFilter:
         self.disagreement_sigma = float(disagreement_sigma)
         self.correlated_noise = bool(correlated_noise)
         self.correlated_disagreement_sigma = float(correlated_disagreement_sigma)
+        self.correlated_nis_threshold = float(correlated_nis_threshold)
+        lo, hi = (float(v) for v in correlation_ramp)
+        if not 0 <= lo < hi < 1:
+            raise ValueError(f"GoalFilter: correlation_ramp must be 0 <= lo < hi < 1, "
+                             f"got {correlation_ramp!r}")
+        self.correlation_ramp = (lo, hi)
         self.correlation = (correlation if correlation is not None
                             else NoiseCorrelationEstimator())
         self.reset()
@@ -435,7 +449,8 @@ class GoalFilter:
         self.agile.reset()
         self.steady.reset()
         self.correlation.reset()
-        self._inflation = 1.0
+        self._inflation = np.ones(6)
+        self._correlated = 0.0
         self._nis = 0.0
         self._steady_frames = 0
         self.num_restarts = 0
@@ -449,32 +464,56 @@ class GoalFilter:
         """Time (s) of the last measurement taken, or None."""
         return self.agile.last_time
 
+    def _nis_threshold(self):
+        return self.nis_threshold + self._correlated * max(
+            0.0, self.correlated_nis_threshold - self.nis_threshold)
+
+    def _disagreement_sigma(self):
+        return self.disagreement_sigma + self._correlated * max(
+            0.0, self.correlated_disagreement_sigma - self.disagreement_sigma)
+
     @property
     def using_steady(self):
-        return self._steady_frames >= self.min_steady_frames and self._nis < self.nis_threshold
+        return (self._steady_frames >= self.min_steady_frames
+                and self._nis < self._nis_threshold())
 
     def update(self, t, X_meas):
         """Takes the measurement ``X_meas`` of capture time ``t`` (s)."""
         first = not self.agile.initialized
-        self.agile.update(t, X_meas)
+        outliers = self.agile.num_outliers
+        maneuver = self.agile.update(t, X_meas)
+        if self.correlated_noise and self.agile.num_outliers > outliers:
+            # The agile model left this frame out as an outlier (a swapped or missed
+            # keypoint's PnP pose): the steady average and its NIS test skip it too.
+            self.correlation.restart_differences()
+            return
         if self.correlated_noise:
+            if maneuver:  # a step, the first detection: no noise to learn from
+                self.correlation.restart_differences()
             X = X_meas if isinstance(X_meas, RigidTransform) else RigidTransform(X_meas)
             self.correlation.update(t, X.rotation().matrix(), X.translation())
         if first:
             self.steady.copy_from(self.agile)
             return
-        self._inflation = 1.0
+        self._inflation = np.ones(6)
+        self._correlated = 0.0
         if self.correlated_noise and self.correlation.ready:
-            self._inflation = self.correlation.inflation
+            # How far the noise is from white: 0 below the ramp (the estimate of a white
+            # noise's rho scatters up to about 0.3), 1 above it.
+            lo, hi = self.correlation_ramp
+            self._correlated = float(np.clip((self.correlation.correlation - lo) / (hi - lo),
+                                             0.0, 1.0))
+            self._inflation = 1.0 + self._correlated * (self.correlation.inflation - 1.0)
             r = np.maximum(self.agile.measurement_variance, self.correlation.variance)
             self.steady.set_measurement_variance(r, inflation=self._inflation)
         else:
             self.steady.set_measurement_variance(self.agile.measurement_variance)
         self.steady.update(t, X_meas)
         # Correlated innovations: the same evidence takes ``inflation`` times the frames.
-        self._nis += self._nis_weight / self._inflation * (self.steady.last_nis - self._nis)
+        self._nis += (self._nis_weight / float(np.mean(self._inflation))
+                      * (self.steady.last_nis - self._nis))
         self._steady_frames += 1
-        if self._nis > self.nis_threshold or self._disagree(t):
+        if self._nis > self._nis_threshold() or self._disagree(t):
             self.steady.copy_from(self.agile)
             self._nis = 0.0
             self._steady_frames = 0
@@ -490,8 +529,7 @@ class GoalFilter:
                                 a.X.translation() - s.X.translation()])
         # With correlated noise the agile model's own sigma is that of white noise; its
         # estimate wanders as the mean of fewer independent frames.
-        sigma = (self.disagreement_sigma if self._inflation == 1.0
-                 else max(self.disagreement_sigma, self.correlated_disagreement_sigma))
+        sigma = self._disagreement_sigma()
         return bool(np.any(delta * delta > sigma**2
                            * (self._inflation * a.sigma**2 + s.sigma**2)))
 
