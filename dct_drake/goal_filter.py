@@ -58,6 +58,12 @@ class GoalFilterParams:
     never)."""
     maneuver_velocity_sigma: tuple = (1.0, 0.3)
     """Velocity standard deviation (rad/s, m/s) the covariance is inflated to on a maneuver."""
+    maneuver_agreement: bool = False
+    """True: the second of two gated innovations in a row is a maneuver only if its
+    measurement agrees with the first one's (within ``gate_sigma`` of twice the innovation
+    variance on every axis): a step moves both frames to the same new pose, while two
+    outliers in a row (a detector's bad frames) do not agree; a disagreeing one is another
+    outlier."""
     constant_velocity: bool = True
     """False: a constant-position (random walk) model, velocity held at zero and q the
     position's random-walk density (rad^2/s, m^2/s): a plain running average of a target at
@@ -127,6 +133,7 @@ class PoseKalmanFilter:
         self.num_outliers = 0
         self.last_nis = 0.0
         self._gated_last = False
+        self._gated_measurement = None
 
     @property
     def initialized(self):
@@ -210,7 +217,12 @@ class PoseKalmanFilter:
         # One innovation beyond the gate is an outlier (PnP has heavy tails) and is left
         # out; two in a row are a maneuver.
         maneuver = gated and self._gated_last
+        if maneuver and self.params.maneuver_agreement:
+            R_g, p_g = self._gated_measurement
+            nu_g = np.concatenate([rotation_vector(R_m @ R_g.T), p_m - p_g])
+            maneuver = bool(np.all(nu_g * nu_g <= gate**2 * 2.0 * S))
         self._gated_last = gated
+        self._gated_measurement = (R_m.copy(), p_m.copy()) if gated else None
         if gated and not maneuver:
             self.num_outliers += 1
             return False
@@ -423,7 +435,10 @@ class GoalFilter:
     def __init__(self, *, agile=None, steady=None, nis_threshold=1.5, nis_frames=10,
                  min_steady_frames=30, disagreement_sigma=3.0, correlated_noise=False,
                  correlation=None, correlated_disagreement_sigma=4.0,
-                 correlated_nis_threshold=2.5, correlation_ramp=(0.15, 0.35)):
+                 correlated_nis_threshold=2.5, correlation_ramp=(0.15, 0.35),
+                 disagreement_scale_frames=100, maneuver_agreement=False):
+        if agile is None:
+            agile = GoalFilterParams(maneuver_agreement=bool(maneuver_agreement))
         self.agile = PoseKalmanFilter(agile)
         self.steady = PoseKalmanFilter(steady if steady is not None else GoalFilterParams(
             process_noise=(1e-6, 1e-8), gate_sigma=None, constant_velocity=False))
@@ -441,6 +456,7 @@ class GoalFilter:
             raise ValueError(f"GoalFilter: correlation_ramp must be 0 <= lo < hi < 1, "
                              f"got {correlation_ramp!r}")
         self.correlation_ramp = (lo, hi)
+        self.disagreement_scale_weight = 1.0 / max(1.0, float(disagreement_scale_frames))
         self.correlation = (correlation if correlation is not None
                             else NoiseCorrelationEstimator())
         self.reset()
@@ -451,6 +467,7 @@ class GoalFilter:
         self.correlation.reset()
         self._inflation = np.ones(6)
         self._correlated = 0.0
+        self._disagreement_scale = np.ones(6)
         self._nis = 0.0
         self._steady_frames = 0
         self.num_restarts = 0
@@ -529,9 +546,19 @@ class GoalFilter:
                                 a.X.translation() - s.X.translation()])
         # With correlated noise the agile model's own sigma is that of white noise; its
         # estimate wanders as the mean of fewer independent frames.
+        z = delta * delta / (self._inflation * a.sigma**2 + s.sigma**2)
         sigma = self._disagreement_sigma()
-        return bool(np.any(delta * delta > sigma**2
-                           * (self._inflation * a.sigma**2 + s.sigma**2)))
+        disagree = bool(np.any(z > sigma**2 * self._disagreement_scale))
+        if self.correlated_noise and not disagree and self.using_steady:
+            # How far apart the two models are while the target is at rest, against what
+            # their covariances say: under time-correlated noise the agile model wanders
+            # more than its white-noise covariance knows. A slow mean (never below 1, so the
+            # test never becomes more sensitive than the covariances make it) that a motion,
+            # growing within a few frames, does not keep up with.
+            self._disagreement_scale = np.maximum(
+                1.0, self._disagreement_scale
+                + self.disagreement_scale_weight * (z - self._disagreement_scale))
+        return disagree
 
     def predict(self, t):
         """The ``GoalEstimate`` at time ``t`` of the model in use, or None before the first

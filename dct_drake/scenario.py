@@ -242,6 +242,10 @@ class DctTrackerConfig:
     """The goal filter estimates the time correlation of the measurement noise
     (``goal_filter.NoiseCorrelationEstimator``) and averages a target at rest accordingly;
     False: it treats the noise as white (method ``dct-white-noise-filter``)."""
+    maneuver_agreement: bool = True
+    """The goal filter takes two gated frames in a row for a maneuver (a step) only when
+    they agree with each other; two disagreeing ones are outliers (a detector's bad frames).
+    False: any two in a row (method ``dct-any-maneuver``)."""
     feedforward: bool = True
     """Command the control point's own velocity plus ``feedback_gain`` times the remaining
     error; False: the paper's law (the step to the control point in one tick)."""

@@ -173,7 +173,8 @@ def _make_tracker(inputs, *, law="pose", **overrides):
             GoalFilterSystem(
                 period_s=period, capture_time=goal_capture_time(scenario),
                 make_filter=functools.partial(
-                    GoalFilter, correlated_noise=config.correlated_noise),
+                    GoalFilter, correlated_noise=config.correlated_noise,
+                    maneuver_agreement=config.maneuver_agreement),
             ),
         )
         builder.Connect(goal.GetOutputPort("X_WGoal_filtered"), tracker.GetInputPort("X_WGoal"))
@@ -240,6 +241,12 @@ def make_dct_no_filter_controller(inputs):
 def make_dct_white_noise_filter_controller(inputs):
     """Ablation: ``dct`` with the goal filter treating the measurement noise as white."""
     return _make_tracker(inputs, correlated_noise=False)
+
+
+def make_dct_any_maneuver_controller(inputs):
+    """Ablation: ``dct`` with the goal filter taking any two gated frames in a row for a
+    maneuver."""
+    return _make_tracker(inputs, maneuver_agreement=False)
 
 
 def make_dct_no_feedforward_controller(inputs):
