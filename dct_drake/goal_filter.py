@@ -288,9 +288,9 @@ class NoiseCorrelationEstimator:
     combination's coefficients; rho is read off the measured D2 / D1 (a monotone function
     of rho, tabulated once) and r = D1 / c1(rho). D1 and D2 are exponentially weighted means
     (``time_constant_s``); a difference beyond ``gate_sigma`` of its estimate (a step, a
-    reacquisition, an outlier) is left out and restarts the velocity. Only frames one frame
-    period apart (the smallest spacing seen) are used, so that dropped frames do not mix
-    spacings. rho is pooled over the 6 axes (the median of their ratios), clipped to
+    reacquisition, an outlier) is left out and restarts the velocity. Only differences over
+    one frame period (the smallest spacing seen) are taken, so that dropped frames do not
+    mix spacings; across a dropped frame the velocity is the mean of the older ones. rho is pooled over the 6 axes (the median of their ratios), clipped to
     [0, ``max_correlation``], and valid after ``min_frames`` differences.
 
     Written by hand: what is needed is two running moments of a difference sequence.
@@ -341,6 +341,7 @@ class NoiseCorrelationEstimator:
 
     def reset(self):
         self._last = None  # (t, R, p) of the last frame
+        self._adjacent = False  # the last difference ends at the last frame
         self._period = None
         self._diffs = []  # the last differences at one period
         self._D1 = None
@@ -352,6 +353,7 @@ class NoiseCorrelationEstimator:
         frame that is not noise (a step, an outlier)."""
         self._last = None
         self._diffs = []
+        self._adjacent = False
 
     @property
     def ready(self):
@@ -393,15 +395,20 @@ class NoiseCorrelationEstimator:
             self._period = dt
             self._diffs = []
         if dt > 1.1 * self._period:
-            self._diffs = []  # a dropped frame: start the velocity over
+            # A dropped frame: no difference over the gap, and the next one has no
+            # neighbour; the older ones still give the velocity (with 20 % of the frames
+            # dropped, 9 in a row are rare).
+            self._adjacent = False
             return
         d = np.concatenate([rotation_vector(R @ last[1].T), p - last[2]])
         W = self.velocity_frames
-        if len(self._diffs) >= W + 1:
+        adjacent, self._adjacent = self._adjacent, True
+        if len(self._diffs) >= W + 1 and adjacent:
             v = np.mean(self._diffs[-W - 1:-1], axis=0)
             e1 = d - v
             if self.ready and np.any(e1 * e1 > self.gate_sigma**2 * self._D1):
                 self._diffs = []
+                self._adjacent = False
                 return
             e2 = d + self._diffs[-1] - 2.0 * v
             self.num_frames += 1
@@ -435,7 +442,7 @@ class GoalFilter:
     def __init__(self, *, agile=None, steady=None, nis_threshold=1.5, nis_frames=10,
                  min_steady_frames=30, disagreement_sigma=3.0, correlated_noise=False,
                  correlation=None, correlated_disagreement_sigma=4.0,
-                 correlated_nis_threshold=2.5, correlation_ramp=(0.15, 0.35),
+                 correlated_nis_threshold=2.5, correlation_ramp=(0.1, 0.25),
                  disagreement_scale_frames=100, maneuver_agreement=False):
         if agile is None:
             agile = GoalFilterParams(maneuver_agreement=bool(maneuver_agreement))
