@@ -134,21 +134,28 @@ def _ar1(rng, n, rho, sigma, dim=3):
 
 
 @pytest.mark.parametrize("rho", [0.0, 0.5, 0.8])
-def test_noise_correlation_estimate_on_a_moving_goal(rho):
+@pytest.mark.parametrize("dropout", [0.0, 0.2])
+def test_noise_correlation_estimate_on_a_moving_goal(rho, dropout):
     # 10 s of 30 Hz frames of a goal moving at a constant twist, with AR(1) noise of 10 mrad
     # and 2 mm: rho within 0.05 and the noise's std within 30 %, the motion not counted.
+    # With 20 % of the frames dropped at random the velocity comes from older differences
+    # than the calibration assumes, and rho reads up to 0.1 off (measured 0.10 for 0, 0.43
+    # for 0.5, 0.70 for 0.8): within 0.15.
     for seed in range(3):
         rng = np.random.default_rng(seed)
         n = 300
         e_rot, e_pos = _ar1(rng, n, rho, 0.01), _ar1(rng, n, rho, 0.002)
+        dropped = rng.random(n) < dropout
         R0 = RollPitchYaw(np.pi, 0, 0.4).ToRotationMatrix().matrix()
         estimator = NoiseCorrelationEstimator()
         for k in range(n):
+            if dropped[k]:
+                continue
             t = k / 30
             estimator.update(t, rotation_from_vector(e_rot[k] + np.array([0, 0.05, 0.2]) * t)
                              @ R0, np.array([0.6, 0.0, 0.1]) + np.array([0.03, -0.02, 0]) * t
                              + e_pos[k])
-        assert estimator.correlation == pytest.approx(rho, abs=0.05)
+        assert estimator.correlation == pytest.approx(rho, abs=0.05 if dropout == 0 else 0.15)
         ratio = np.sqrt(estimator.variance) / np.repeat([0.01, 0.002], 3)
         assert np.all(np.abs(ratio - 1) < 0.3), ratio
 
