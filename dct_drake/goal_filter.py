@@ -30,6 +30,7 @@ Written by hand (numpy): Drake has Kalman *design* (``SteadyStateKalmanFilter``)
 systems but no estimator on SE(3) with irregular sampling, and a full EKF buys nothing here.
 """
 
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -437,6 +438,19 @@ class GoalFilter:
     estimates disagree (``disagreement_sigma``). The steady model uses
     the agile one's estimate of the measurement variance. It is a two-model switch in the
     spirit of an IMM, without its probabilistic mixing.
+
+    ``correlated_noise``: the tests above assume white noise, and a learned detector's
+    error persists over frames: the steady model's covariance is then several times too
+    small, its tests fire on the slow noise and it is restarted every few frames (measured:
+    in use 0 % of the last 4 s of a trial at rest). With it, a ``NoiseCorrelationEstimator``
+    reads rho, and a weight ramping from 0 to 1 over ``correlation_ramp`` of rho brings in:
+    the steady model's variance times (1 + rho) / (1 - rho) for its gain and covariance (not
+    its NIS), the NIS average over that many times more frames, ``correlated_nis_threshold``
+    and ``correlated_disagreement_sigma``; the disagreement test is also divided by the two
+    models' spread measured while the steady one is in use (a mean over
+    ``disagreement_scale_frames``, never below 1), and the agile model's outlier frames are
+    left out of the steady average. ``maneuver_agreement``: the agile model's maneuvers need
+    two gated frames that agree (``GoalFilterParams.maneuver_agreement``).
     """
 
     def __init__(self, *, agile=None, steady=None, nis_threshold=1.5, nis_frames=10,
@@ -444,8 +458,9 @@ class GoalFilter:
                  correlation=None, correlated_disagreement_sigma=4.0,
                  correlated_nis_threshold=2.5, correlation_ramp=(0.1, 0.25),
                  disagreement_scale_frames=100, maneuver_agreement=False):
-        if agile is None:
-            agile = GoalFilterParams(maneuver_agreement=bool(maneuver_agreement))
+        agile = GoalFilterParams() if agile is None else agile
+        if maneuver_agreement:
+            agile = dataclasses.replace(agile, maneuver_agreement=True)
         self.agile = PoseKalmanFilter(agile)
         self.steady = PoseKalmanFilter(steady if steady is not None else GoalFilterParams(
             process_noise=(1e-6, 1e-8), gate_sigma=None, constant_velocity=False))
