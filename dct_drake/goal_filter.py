@@ -30,6 +30,7 @@ Written by hand (numpy): Drake has Kalman *design* (``SteadyStateKalmanFilter``)
 systems but no estimator on SE(3) with irregular sampling, and a full EKF buys nothing here.
 """
 
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -58,6 +59,12 @@ class GoalFilterParams:
     never)."""
     maneuver_velocity_sigma: tuple = (1.0, 0.3)
     """Velocity standard deviation (rad/s, m/s) the covariance is inflated to on a maneuver."""
+    maneuver_agreement: bool = False
+    """True: the second of two gated innovations in a row is a maneuver only if its
+    measurement agrees with the first one's (within ``gate_sigma`` of twice the innovation
+    variance on every axis): a step moves both frames to the same new pose, while two
+    outliers in a row (a detector's bad frames) do not agree; a disagreeing one is another
+    outlier."""
     constant_velocity: bool = True
     """False: a constant-position (random walk) model, velocity held at zero and q the
     position's random-walk density (rad^2/s, m^2/s): a plain running average of a target at
@@ -121,11 +128,13 @@ class PoseKalmanFilter:
         self._P01 = np.zeros(6)
         self._P11 = np.zeros(6)
         self._r = _per_axis(self.params.initial_variance)
+        self._r_nis = None
         self.num_updates = 0
         self.num_maneuvers = 0
         self.num_outliers = 0
         self.last_nis = 0.0
         self._gated_last = False
+        self._gated_measurement = None
 
     @property
     def initialized(self):
@@ -153,9 +162,17 @@ class PoseKalmanFilter:
             self._P11 = np.zeros(6)
         self.num_updates = 1
 
-    def set_measurement_variance(self, r):
-        """Uses ``r`` (6, [w; v] order) as the measurement variance from now on."""
-        self._r = np.maximum(np.asarray(r, dtype=float), self._r_min)
+    def set_measurement_variance(self, r, *, inflation=1.0):
+        """Uses ``r`` (6, [w; v] order) as the measurement variance from now on.
+
+        ``inflation`` (>= 1, a scalar or 6 values) multiplies it for the gains and the
+        covariance but not for the normalized innovation: with time-correlated noise of
+        marginal variance r, the mean of n frames has the variance of n / inflation
+        independent ones, while one frame's innovation still has variance r."""
+        r = np.maximum(np.asarray(r, dtype=float), self._r_min)
+        inflation = np.broadcast_to(np.asarray(inflation, dtype=float), r.shape)
+        self._r = r * inflation
+        self._r_nis = None if np.all(inflation == 1.0) else r
 
     def _propagate(self, dt):
         """(R, p, P00, P01, P11) predicted dt seconds ahead (nothing is stored)."""
@@ -194,13 +211,19 @@ class PoseKalmanFilter:
         R, p, P00, P01, P11 = self._propagate(dt)
         nu = np.concatenate([rotation_vector(R_m @ R.T), p_m - p])
         S = P00 + self._r
-        self.last_nis = float(np.mean(nu * nu / S))
+        S_nis = S if self._r_nis is None else P00 + self._r_nis
+        self.last_nis = float(np.mean(nu * nu / S_nis))
         gate = self.params.gate_sigma
         gated = gate is not None and bool(np.any(nu * nu > gate**2 * S))
         # One innovation beyond the gate is an outlier (PnP has heavy tails) and is left
         # out; two in a row are a maneuver.
         maneuver = gated and self._gated_last
+        if maneuver and self.params.maneuver_agreement:
+            R_g, p_g = self._gated_measurement
+            nu_g = np.concatenate([rotation_vector(R_m @ R_g.T), p_m - p_g])
+            maneuver = bool(np.all(nu_g * nu_g <= gate**2 * 2.0 * S))
         self._gated_last = gated
+        self._gated_measurement = (R_m.copy(), p_m.copy()) if gated else None
         if gated and not maneuver:
             self.num_outliers += 1
             return False
@@ -248,6 +271,159 @@ class PoseKalmanFilter:
         return np.concatenate([[self._t], self._p, rotation_vector(self._R), self._V, self._r])
 
 
+class NoiseCorrelationEstimator:
+    """The lag-one correlation rho and the marginal variance r of a pose measurement's noise,
+    from the differences of successive frames; numpy only.
+
+    A learned keypoint detector's error persists over frames (AR(1)-like: the noise of frame
+    k is rho times that of frame k-1 plus a fresh part). Per axis of the 6 tangent
+    coordinates (rotation vector of ``R_k R_{k-1}^T``, position difference; world frame),
+    with d_k the difference of frames k-1 and k and v the mean of the ``velocity_frames``
+    differences before d_{k-1} (the target's own motion, so that a constant velocity does
+    not count as noise):
+
+        e1 = d_k - v,   e2 = d_k + d_{k-1} - 2 v.
+
+    Both are fixed linear combinations of the last frames, so under AR(1) noise their
+    variances are D1 = r c1(rho) and D2 = r c2(rho), with c1, c2 computed exactly from the
+    combination's coefficients; rho is read off the measured D2 / D1 (a monotone function
+    of rho, tabulated once) and r = D1 / c1(rho). D1 and D2 are exponentially weighted means
+    (``time_constant_s``); a difference beyond ``gate_sigma`` of its estimate (a step, a
+    reacquisition, an outlier) is left out and restarts the velocity. Only differences over
+    one frame period (the smallest spacing seen) are taken, so that dropped frames do not
+    mix spacings; across a dropped frame the velocity is the mean of the older ones. rho is pooled over the 6 axes (the median of their ratios), clipped to
+    [0, ``max_correlation``], and valid after ``min_frames`` differences.
+
+    Written by hand: what is needed is two running moments of a difference sequence.
+    """
+
+    def __init__(self, *, time_constant_s=4.0, velocity_frames=8, gate_sigma=5.0,
+                 max_correlation=0.9, min_frames=15):
+        for name, value in (("time_constant_s", time_constant_s), ("gate_sigma", gate_sigma)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"NoiseCorrelationEstimator.{name}: must be finite and > 0, "
+                                 f"got {value!r}")
+        if not 0 <= max_correlation < 1:
+            raise ValueError(f"NoiseCorrelationEstimator.max_correlation: must be in [0, 1), "
+                             f"got {max_correlation!r}")
+        if int(velocity_frames) < 1 or int(min_frames) < 1:
+            raise ValueError("NoiseCorrelationEstimator: velocity_frames and min_frames "
+                             "must be >= 1")
+        self.time_constant_s = float(time_constant_s)
+        self.velocity_frames = int(velocity_frames)
+        self.gate_sigma = float(gate_sigma)
+        self.max_correlation = float(max_correlation)
+        self.min_frames = int(min_frames)
+        self._rho_grid, self._ratio_grid, self._c1_grid = self._calibration()
+        self.reset()
+
+    def _calibration(self):
+        """c2(rho) / c1(rho) and c1(rho) on a grid of rho, from the coefficients of e1, e2
+        on the frames z_{k-W-2} .. z_k (W = ``velocity_frames``)."""
+        W = self.velocity_frames
+        n = W + 3
+
+        def d(j):
+            c = np.zeros(n)
+            c[j] += 1.0
+            c[j - 1] -= 1.0
+            return c
+
+        k = n - 1
+        v = sum(d(j) for j in range(k - 1 - W, k - 1)) / W
+        a, b = d(k) - v, d(k) + d(k - 1) - 2.0 * v
+        rho = np.linspace(0.0, 0.99, 100)
+        lags = np.abs(np.subtract.outer(np.arange(n), np.arange(n)))
+        c1 = np.array([a @ (x**lags) @ a for x in rho])
+        c2 = np.array([b @ (x**lags) @ b for x in rho])
+        ratio = c2 / c1
+        assert np.all(np.diff(ratio) > 0), "NoiseCorrelationEstimator: ratio not monotone"
+        return rho, ratio, c1
+
+    def reset(self):
+        self._last = None  # (t, R, p) of the last frame
+        self._adjacent = False  # the last difference ends at the last frame
+        self._period = None
+        self._diffs = []  # the last differences at one period
+        self._D1 = None
+        self._D2 = None
+        self.num_frames = 0
+
+    def restart_differences(self):
+        """Forgets the frames (not the moments): the next differences start afresh, for a
+        frame that is not noise (a step, an outlier)."""
+        self._last = None
+        self._diffs = []
+        self._adjacent = False
+
+    @property
+    def ready(self):
+        return self.num_frames >= self.min_frames
+
+    @property
+    def correlation(self):
+        """rho (lag one frame period), 0 before ``ready``."""
+        if not self.ready:
+            return 0.0
+        ratio = float(np.median(self._D2 / np.maximum(self._D1, 1e-30)))
+        rho = float(np.interp(ratio, self._ratio_grid, self._rho_grid))
+        return min(rho, self.max_correlation)
+
+    @property
+    def inflation(self):
+        """(1 + rho) / (1 - rho): how many frames count as one independent one."""
+        rho = self.correlation
+        return (1.0 + rho) / (1.0 - rho)
+
+    @property
+    def variance(self):
+        """Marginal variance r per axis ([w; v] order), or None before ``ready``."""
+        if not self.ready:
+            return None
+        return self._D1 / float(np.interp(self.correlation, self._rho_grid, self._c1_grid))
+
+    def update(self, t, R, p):
+        """Takes a frame of capture time ``t`` (s): rotation ``R`` (3x3) and position ``p``."""
+        R = np.asarray(R, dtype=float)
+        p = np.asarray(p, dtype=float)
+        last, self._last = self._last, (float(t), R.copy(), p.copy())
+        if last is None:
+            return
+        dt = float(t) - last[0]
+        if dt <= 1e-9:
+            return
+        if self._period is None or dt < 0.9 * self._period:
+            self._period = dt
+            self._diffs = []
+        if dt > 1.1 * self._period:
+            # A dropped frame: no difference over the gap, and the next one has no
+            # neighbour; the older ones still give the velocity (with 20 % of the frames
+            # dropped, 9 in a row are rare).
+            self._adjacent = False
+            return
+        d = np.concatenate([rotation_vector(R @ last[1].T), p - last[2]])
+        W = self.velocity_frames
+        adjacent, self._adjacent = self._adjacent, True
+        if len(self._diffs) >= W + 1 and adjacent:
+            v = np.mean(self._diffs[-W - 1:-1], axis=0)
+            e1 = d - v
+            if self.ready and np.any(e1 * e1 > self.gate_sigma**2 * self._D1):
+                self._diffs = []
+                self._adjacent = False
+                return
+            e2 = d + self._diffs[-1] - 2.0 * v
+            self.num_frames += 1
+            # A plain mean over the first frames, then the exponential one.
+            alpha = max(1.0 - math.exp(-dt / self.time_constant_s), 1.0 / self.num_frames)
+            if self._D1 is None:
+                self._D1, self._D2 = e1 * e1, e2 * e2
+            else:
+                self._D1 += alpha * (e1 * e1 - self._D1)
+                self._D2 += alpha * (e2 * e2 - self._D2)
+        self._diffs.append(d)
+        del self._diffs[:-W - 1]
+
+
 class GoalFilter:
     """Two ``PoseKalmanFilter`` models run side by side, the output taken from the one that
     fits: an *agile* constant-velocity one (``agile`` parameters, with the maneuver gate) and
@@ -262,10 +438,29 @@ class GoalFilter:
     estimates disagree (``disagreement_sigma``). The steady model uses
     the agile one's estimate of the measurement variance. It is a two-model switch in the
     spirit of an IMM, without its probabilistic mixing.
+
+    ``correlated_noise``: the tests above assume white noise, and a learned detector's
+    error persists over frames: the steady model's covariance is then several times too
+    small, its tests fire on the slow noise and it is restarted every few frames (measured:
+    in use 0 % of the last 4 s of a trial at rest). With it, a ``NoiseCorrelationEstimator``
+    reads rho, and a weight ramping from 0 to 1 over ``correlation_ramp`` of rho brings in:
+    the steady model's variance times (1 + rho) / (1 - rho) for its gain and covariance (not
+    its NIS), the NIS average over that many times more frames, ``correlated_nis_threshold``
+    and ``correlated_disagreement_sigma``; the disagreement test is also divided by the two
+    models' spread measured while the steady one is in use (a mean over
+    ``disagreement_scale_frames``, never below 1), and the agile model's outlier frames are
+    left out of the steady average. ``maneuver_agreement``: the agile model's maneuvers need
+    two gated frames that agree (``GoalFilterParams.maneuver_agreement``).
     """
 
     def __init__(self, *, agile=None, steady=None, nis_threshold=1.5, nis_frames=10,
-                 min_steady_frames=30, disagreement_sigma=3.0):
+                 min_steady_frames=30, disagreement_sigma=3.0, correlated_noise=False,
+                 correlation=None, correlated_disagreement_sigma=4.0,
+                 correlated_nis_threshold=2.5, correlation_ramp=(0.1, 0.25),
+                 disagreement_scale_frames=100, maneuver_agreement=False):
+        agile = GoalFilterParams() if agile is None else agile
+        if maneuver_agreement:
+            agile = dataclasses.replace(agile, maneuver_agreement=True)
         self.agile = PoseKalmanFilter(agile)
         self.steady = PoseKalmanFilter(steady if steady is not None else GoalFilterParams(
             process_noise=(1e-6, 1e-8), gate_sigma=None, constant_velocity=False))
@@ -275,11 +470,26 @@ class GoalFilter:
         self._nis_weight = 1.0 / max(1.0, float(nis_frames))
         self.min_steady_frames = int(min_steady_frames)
         self.disagreement_sigma = float(disagreement_sigma)
+        self.correlated_noise = bool(correlated_noise)
+        self.correlated_disagreement_sigma = float(correlated_disagreement_sigma)
+        self.correlated_nis_threshold = float(correlated_nis_threshold)
+        lo, hi = (float(v) for v in correlation_ramp)
+        if not 0 <= lo < hi < 1:
+            raise ValueError(f"GoalFilter: correlation_ramp must be 0 <= lo < hi < 1, "
+                             f"got {correlation_ramp!r}")
+        self.correlation_ramp = (lo, hi)
+        self.disagreement_scale_weight = 1.0 / max(1.0, float(disagreement_scale_frames))
+        self.correlation = (correlation if correlation is not None
+                            else NoiseCorrelationEstimator())
         self.reset()
 
     def reset(self):
         self.agile.reset()
         self.steady.reset()
+        self.correlation.reset()
+        self._inflation = np.ones(6)
+        self._correlated = 0.0
+        self._disagreement_scale = np.ones(6)
         self._nis = 0.0
         self._steady_frames = 0
         self.num_restarts = 0
@@ -293,22 +503,56 @@ class GoalFilter:
         """Time (s) of the last measurement taken, or None."""
         return self.agile.last_time
 
+    def _nis_threshold(self):
+        return self.nis_threshold + self._correlated * max(
+            0.0, self.correlated_nis_threshold - self.nis_threshold)
+
+    def _disagreement_sigma(self):
+        return self.disagreement_sigma + self._correlated * max(
+            0.0, self.correlated_disagreement_sigma - self.disagreement_sigma)
+
     @property
     def using_steady(self):
-        return self._steady_frames >= self.min_steady_frames and self._nis < self.nis_threshold
+        return (self._steady_frames >= self.min_steady_frames
+                and self._nis < self._nis_threshold())
 
     def update(self, t, X_meas):
         """Takes the measurement ``X_meas`` of capture time ``t`` (s)."""
         first = not self.agile.initialized
-        self.agile.update(t, X_meas)
+        outliers = self.agile.num_outliers
+        maneuver = self.agile.update(t, X_meas)
+        if self.correlated_noise and self.agile.num_outliers > outliers:
+            # The agile model left this frame out as an outlier (a swapped or missed
+            # keypoint's PnP pose): the steady average and its NIS test skip it too.
+            self.correlation.restart_differences()
+            return
+        if self.correlated_noise:
+            if maneuver:  # a step, the first detection: no noise to learn from
+                self.correlation.restart_differences()
+            X = X_meas if isinstance(X_meas, RigidTransform) else RigidTransform(X_meas)
+            self.correlation.update(t, X.rotation().matrix(), X.translation())
         if first:
             self.steady.copy_from(self.agile)
             return
-        self.steady.set_measurement_variance(self.agile.measurement_variance)
+        self._inflation = np.ones(6)
+        self._correlated = 0.0
+        if self.correlated_noise and self.correlation.ready:
+            # How far the noise is from white: 0 below the ramp (the estimate of a white
+            # noise's rho scatters up to about 0.3), 1 above it.
+            lo, hi = self.correlation_ramp
+            self._correlated = float(np.clip((self.correlation.correlation - lo) / (hi - lo),
+                                             0.0, 1.0))
+            self._inflation = 1.0 + self._correlated * (self.correlation.inflation - 1.0)
+            r = np.maximum(self.agile.measurement_variance, self.correlation.variance)
+            self.steady.set_measurement_variance(r, inflation=self._inflation)
+        else:
+            self.steady.set_measurement_variance(self.agile.measurement_variance)
         self.steady.update(t, X_meas)
-        self._nis += self._nis_weight * (self.steady.last_nis - self._nis)
+        # Correlated innovations: the same evidence takes ``inflation`` times the frames.
+        self._nis += (self._nis_weight / float(np.mean(self._inflation))
+                      * (self.steady.last_nis - self._nis))
         self._steady_frames += 1
-        if self._nis > self.nis_threshold or self._disagree(t):
+        if self._nis > self._nis_threshold() or self._disagree(t):
             self.steady.copy_from(self.agile)
             self._nis = 0.0
             self._steady_frames = 0
@@ -322,8 +566,21 @@ class GoalFilter:
         delta = np.concatenate([rotation_vector(a.X.rotation().matrix()
                                                 @ s.X.rotation().matrix().T),
                                 a.X.translation() - s.X.translation()])
-        return bool(np.any(delta * delta > self.disagreement_sigma**2
-                           * (a.sigma**2 + s.sigma**2)))
+        # With correlated noise the agile model's own sigma is that of white noise; its
+        # estimate wanders as the mean of fewer independent frames.
+        z = delta * delta / (self._inflation * a.sigma**2 + s.sigma**2)
+        sigma = self._disagreement_sigma()
+        disagree = bool(np.any(z > sigma**2 * self._disagreement_scale))
+        if self.correlated_noise and not disagree and self.using_steady:
+            # How far apart the two models are while the target is at rest, against what
+            # their covariances say: under time-correlated noise the agile model wanders
+            # more than its white-noise covariance knows. A slow mean (never below 1, so the
+            # test never becomes more sensitive than the covariances make it) that a motion,
+            # growing within a few frames, does not keep up with.
+            self._disagreement_scale = np.maximum(
+                1.0, self._disagreement_scale
+                + self.disagreement_scale_weight * (z - self._disagreement_scale))
+        return disagree
 
     def predict(self, t):
         """The ``GoalEstimate`` at time ``t`` of the model in use, or None before the first
@@ -345,5 +602,6 @@ def latest_capture_time(t_seen, *, frame_rate_hz, latency_s, delay_s=0.0):
 
 
 __all__ = [
-    "GoalEstimate", "GoalFilter", "GoalFilterParams", "PoseKalmanFilter", "latest_capture_time",
+    "GoalEstimate", "GoalFilter", "GoalFilterParams", "NoiseCorrelationEstimator",
+    "PoseKalmanFilter", "latest_capture_time",
 ]

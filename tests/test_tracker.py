@@ -2,6 +2,7 @@
 SE(3) rule, executed-loop bound, and the reproduction of the paper's version."""
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -9,7 +10,12 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from dct_drake.analysis.bound_check import executed_bound
-from dct_drake.goal_filter import GoalFilter, PoseKalmanFilter, latest_capture_time
+from dct_drake.goal_filter import (
+    GoalFilter,
+    NoiseCorrelationEstimator,
+    PoseKalmanFilter,
+    latest_capture_time,
+)
 from dct_drake.methods.dct import fit_scenario_primitive
 from dct_drake.models import scenarios_dir
 from dct_drake.poses import rotation_from_vector
@@ -34,7 +40,8 @@ def _moving_pose(t, p0, v, R0, w):
 # --- Goal filter. -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("make", [PoseKalmanFilter, GoalFilter])
+@pytest.mark.parametrize("make", [
+    PoseKalmanFilter, GoalFilter, functools.partial(GoalFilter, correlated_noise=True)])
 def test_filter_tracks_constant_velocity_goal_without_lag(make):
     p0, v = np.array([0.6, 0.0, 0.1]), np.array([0.03, -0.02, 0.01])
     R0 = RollPitchYaw(0.1, -0.2, 0.3).ToRotationMatrix().matrix()
@@ -72,8 +79,10 @@ def test_filter_averages_noise_of_a_static_goal():
     assert np.mean(filtered) < 0.4 * np.mean(raw)
 
 
-def test_filter_follows_a_step_within_a_few_frames():
-    f = GoalFilter()
+@pytest.mark.parametrize("correlated_noise, maneuver_agreement",
+                         [(False, False), (True, False), (True, True)])
+def test_filter_follows_a_step_within_a_few_frames(correlated_noise, maneuver_agreement):
+    f = GoalFilter(correlated_noise=correlated_noise, maneuver_agreement=maneuver_agreement)
     X0 = RigidTransform([0.6, 0.0, 0.1])
     X1 = RigidTransform([0.6, -0.03, 0.1])
     for k in range(60):
@@ -81,6 +90,125 @@ def test_filter_follows_a_step_within_a_few_frames():
     for k in range(60, 66):
         f.update(k / 30, X1)
     assert np.linalg.norm(f.predict(66 / 30).X.translation() - X1.translation()) < 3e-3
+
+
+@pytest.mark.parametrize("maneuver_agreement", [False, True])
+def test_pairs_of_disagreeing_outliers_are_not_a_maneuver(maneuver_agreement):
+    # A static goal with 2 mm / 10 mrad white noise; every second, two frames in a row
+    # are bad PnP poses (5-8 cm and 0.2-0.4 rad off, in random directions). Taking each
+    # pair for a step moves the estimate by centimetres; with the agreement check the
+    # estimate stays within 2 mm over 3-10 s and at most 2 maneuvers are counted (measured
+    # 2, against 20 without the check).
+    rng = np.random.default_rng(3)
+    X = RigidTransform(RollPitchYaw(np.pi, 0, 0.4), [0.6, 0.05, 0.13])
+    f = GoalFilter(correlated_noise=True, maneuver_agreement=maneuver_agreement)
+    worst = 0.0
+    for k in range(300):
+        t = k / 30
+        if k % 30 in (10, 11) and k > 30:
+            direction = rng.normal(size=3)
+            dp = direction / np.linalg.norm(direction) * rng.uniform(0.05, 0.08)
+            dr = rng.normal(size=3)
+            dr *= rng.uniform(0.2, 0.4) / np.linalg.norm(dr)
+        else:
+            dp, dr = rng.normal(0, 0.002, 3), rng.normal(0, 0.01, 3)
+        f.update(t, RigidTransform(RotationMatrix(rotation_from_vector(dr)
+                                                  @ X.rotation().matrix()),
+                                   X.translation() + dp))
+        if t > 3:
+            worst = max(worst, np.linalg.norm(f.predict(t).X.translation() - X.translation()))
+    if maneuver_agreement:
+        assert worst < 2e-3
+        assert f.agile.num_maneuvers <= 2
+    else:
+        assert worst > 1e-2
+
+
+def _ar1(rng, n, rho, sigma, dim=3):
+    """n samples of AR(1) noise with lag-one coefficient rho and marginal std sigma."""
+    e = np.zeros((n, dim))
+    e[0] = rng.normal(0, sigma, dim)
+    for k in range(1, n):
+        e[k] = rho * e[k - 1] + rng.normal(0, sigma * np.sqrt(1 - rho**2), dim)
+    return e
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.8])
+@pytest.mark.parametrize("dropout", [0.0, 0.2])
+def test_noise_correlation_estimate_on_a_moving_goal(rho, dropout):
+    # 10 s of 30 Hz frames of a goal moving at a constant twist, with AR(1) noise of 10 mrad
+    # and 2 mm: rho within 0.05 and the noise's std within 30 %, the motion not counted.
+    # With 20 % of the frames dropped at random the velocity comes from older differences
+    # than the calibration assumes, and rho reads up to 0.1 off (measured 0.10 for 0, 0.43
+    # for 0.5, 0.70 for 0.8): within 0.15.
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        n = 300
+        e_rot, e_pos = _ar1(rng, n, rho, 0.01), _ar1(rng, n, rho, 0.002)
+        dropped = rng.random(n) < dropout
+        R0 = RollPitchYaw(np.pi, 0, 0.4).ToRotationMatrix().matrix()
+        estimator = NoiseCorrelationEstimator()
+        for k in range(n):
+            if dropped[k]:
+                continue
+            t = k / 30
+            estimator.update(t, rotation_from_vector(e_rot[k] + np.array([0, 0.05, 0.2]) * t)
+                             @ R0, np.array([0.6, 0.0, 0.1]) + np.array([0.03, -0.02, 0]) * t
+                             + e_pos[k])
+        assert estimator.correlation == pytest.approx(rho, abs=0.05 if dropout == 0 else 0.15)
+        ratio = np.sqrt(estimator.variance) / np.repeat([0.01, 0.002], 3)
+        assert np.all(np.abs(ratio - 1) < 0.3), ratio
+
+
+def _static_errors(correlated_noise, rho, seed):
+    """Orientation (rad) and position (m) errors of the filtered goal (predicted 40 ms ahead)
+    and of the raw one over 6-11 s of a static goal seen at 30 Hz with AR(1) noise of
+    12 mrad and 2 mm (the learned-keypoint camera's PnP goal at rest)."""
+    rng = np.random.default_rng(seed)
+    n = 330
+    e_rot, e_pos = _ar1(rng, n, rho, 0.012), _ar1(rng, n, rho, 0.002)
+    X = RigidTransform(RollPitchYaw(np.pi, 0, 0.4), [0.6, 0.05, 0.13])
+    f = GoalFilter(correlated_noise=correlated_noise)
+    errors = []
+    for k in range(n):
+        t = k / 30
+        f.update(t, RigidTransform(RotationMatrix(rotation_from_vector(e_rot[k])
+                                                  @ X.rotation().matrix()),
+                                   X.translation() + e_pos[k]))
+        if t > 6:
+            X_f = f.predict(t + 0.04).X
+            errors.append([
+                X.rotation().inverse().multiply(X_f.rotation()).ToAngleAxis().angle(),
+                np.linalg.norm(X_f.translation() - X.translation()),
+                np.linalg.norm(e_rot[k]), np.linalg.norm(e_pos[k])])
+    return np.array(errors)
+
+
+def test_filter_averages_time_correlated_noise_of_a_static_goal():
+    # rho = 0.8 between frames. Treated as white, the filter's estimate is worse than the
+    # raw goal in every seed (measured 1.12-1.19 of it: it keeps restarting its average and
+    # follows the slow noise). With the correlation estimated, over 8 seeds the mean
+    # orientation and position errors are below 0.45 and 0.55 of the raw ones (measured
+    # 0.34, 0.48; 0.13-0.70 and 0.24-1.01 per seed), and the largest orientation error of
+    # every seed below 0.016 rad (APE 0.023; the grasp tolerance is 0.05).
+    white, correlated = [], []
+    for seed in range(8):
+        w, c = _static_errors(False, 0.8, seed), _static_errors(True, 0.8, seed)
+        white.append(w[:, :2].mean(axis=0) / w[:, 2:].mean(axis=0))
+        correlated.append(c[:, :2].mean(axis=0) / c[:, 2:].mean(axis=0))
+        assert c[:, 0].max() < 0.016
+    assert np.all(np.array(white) > 1.0)
+    assert np.all(np.mean(correlated, axis=0) < [0.45, 0.55])
+
+
+def test_correlated_noise_filter_still_averages_white_noise():
+    # rho = 0: the estimate of rho stays near 0 and the filter does what the white model
+    # does (per seed, the mean errors within 0.02 of the raw ones of the white model's).
+    for seed in range(8):
+        w, c = _static_errors(False, 0.0, seed), _static_errors(True, 0.0, seed)
+        ratio_w = w[:, :2].mean(axis=0) / w[:, 2:].mean(axis=0)
+        ratio_c = c[:, :2].mean(axis=0) / c[:, 2:].mean(axis=0)
+        assert np.all(ratio_c < ratio_w + 0.02), (seed, ratio_w, ratio_c)
 
 
 def test_capture_time_from_the_camera_schedule():
