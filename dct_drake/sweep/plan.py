@@ -24,6 +24,8 @@ METHOD_CATEGORIES = {
     "dct-no-feedforward": "ablation",
     "dct-fixed-eta": "ablation",
     "dct-se3-rule": "ablation",
+    "dct-white-noise-filter": "ablation",
+    "dct-any-maneuver": "ablation",
     "dct-no-coupling": "ablation",
     "ibvs": "feature-guided servoing",
     "pbvs": "pose servoing",
