@@ -16,6 +16,7 @@ import argparse
 import concurrent.futures
 import csv
 import dataclasses as dc
+import json
 import math
 import multiprocessing
 import os
@@ -291,15 +292,53 @@ def summarize(rows):
     )
 
 
+ROWS_FILE = "rows.jsonl"
+"""Each finished trial's row, appended as it finishes, so a killed sweep keeps its trials and
+a re-run with the same ``--out`` runs only the rest."""
+
+
+def _task_key(task):
+    return json.dumps([task.scenario_path, task.axis, task.level, task.method, task.seed,
+                       task.duration_s])
+
+
+def _stored_rows(path, tasks):
+    """The rows in ``path`` of trials among ``tasks`` (by their task key), without errors."""
+    wanted = {_task_key(t) for t in tasks}
+    rows = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            try:
+                row = json.loads(line)
+            except ValueError:
+                continue  # a line cut short when the sweep was killed
+            key = row.get("task_key")
+            if key in wanted and not row.get("error"):
+                rows[key] = row
+    return rows
+
+
 def run_faults(tasks, *, workers=None, out_dir=DEFAULT_OUT):
     """Runs the tasks (a process pool of ``workers``; 0 runs them here), writes
-    ``faults.csv`` and ``success_vs_fault.png`` into ``out_dir``; returns a FaultsSummary."""
+    ``faults.csv`` and ``success_vs_fault.png`` into ``out_dir``; returns a FaultsSummary.
+    Trials already in ``out_dir``'s ``ROWS_FILE`` (from an earlier, maybe killed, run) are
+    not run again."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rows = []
+    rows_path = out_dir / ROWS_FILE
+    stored = _stored_rows(rows_path, tasks)
+    rows = list(stored.values())
+    done = len(rows)
+    tasks_left = [t for t in tasks if _task_key(t) not in stored]
+    if done:
+        print(f"faults: {done} trial(s) already in {rows_path}", file=sys.stderr)
+    rows_file = open(rows_path, "a")
 
-    def finish(row):
+    def finish(row, task):
+        row = {**row, "task_key": _task_key(task)}
         rows.append(row)
+        rows_file.write(json.dumps(row, default=str) + "\n")
+        rows_file.flush()
         outcome = f"ERROR {row['error'][:100]}" if row["error"] else (
             f"{'SUCCESS' if row['success'] else 'FAILURE'}, speed/cap "
             f"{row['max_measured_speed_over_cap']:.3f}")
@@ -307,23 +346,24 @@ def run_faults(tasks, *, workers=None, out_dir=DEFAULT_OUT):
               f"{outcome} (wall {row['wall_time_s']:.1f} s)", file=sys.stderr, flush=True)
 
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    if workers <= 0:
-        for task in tasks:
-            finish(run_fault_task(task))
-    elif tasks:
-        context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(
-            max_workers=min(workers, len(tasks)), mp_context=context
-        ) as pool:
-            futures = {pool.submit(run_fault_task, task): task for task in tasks}
-            for future in concurrent.futures.as_completed(futures):
-                try:
-                    finish(future.result())
-                except Exception as e:  # a worker died (e.g. a crash in C++)
+    with rows_file:
+        if workers <= 0:
+            for task in tasks_left:
+                finish(run_fault_task(task), task)
+        elif tasks_left:
+            context = multiprocessing.get_context("spawn")
+            with concurrent.futures.ProcessPoolExecutor(
+                max_workers=min(workers, len(tasks_left)), mp_context=context
+            ) as pool:
+                futures = {pool.submit(run_fault_task, task): task for task in tasks_left}
+                for future in concurrent.futures.as_completed(futures):
                     task = futures[future]
-                    finish({**dc.asdict(task), "scenario": "", "error":
-                            f"worker failed: {type(e).__name__}: {e}", "traceback": "",
-                            "wall_time_s": 0.0})
+                    try:
+                        finish(future.result(), task)
+                    except Exception as e:  # a worker died (e.g. a crash in C++)
+                        finish({**dc.asdict(task), "scenario": "", "error":
+                                f"worker failed: {type(e).__name__}: {e}", "traceback": "",
+                                "wall_time_s": 0.0}, task)
     order = {(t.method, t.axis, t.level, t.seed): i for i, t in enumerate(tasks)}
     rows.sort(key=lambda r: order.get((r["method"], r["axis"], r["level"], r["seed"]), 0))
     write_csv(out_dir / "faults.csv", rows)
@@ -334,7 +374,7 @@ def run_faults(tasks, *, workers=None, out_dir=DEFAULT_OUT):
 def write_csv(path, rows):
     columns = []
     for row in rows:
-        columns += [k for k in row if k not in columns and k != "traceback"]
+        columns += [k for k in row if k not in columns and k not in ("traceback", "task_key")]
     with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()

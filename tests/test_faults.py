@@ -118,3 +118,31 @@ def test_faults_command_on_a_tiny_matrix(tmp_path, capsys):
 def test_faults_command_rejects_an_unknown_method(capsys):
     assert main(["faults", "--methods", "nope"]) == 2
     assert "unknown method" in capsys.readouterr().err
+
+
+def test_a_rerun_keeps_the_finished_trials_and_runs_the_rest(tmp_path, monkeypatch):
+    """Rows are kept as each trial finishes: a sweep killed half way loses nothing, and the
+    same command runs only what is missing."""
+    calls = []
+
+    def fake(task):
+        calls.append((task.method, task.level))
+        return {"method": task.method, "axis": task.axis, "level": task.level,
+                "scenario": "s", "seed": task.seed, "error": "", "traceback": "",
+                "success": True, "max_measured_speed_over_cap": 0.9,
+                "measured_cap_violations": 0, "commanded_cap_violations": 0,
+                "nan_measured": 0, "nan_commanded": 0, "nan_logged": 0, "wall_time_s": 0.0}
+
+    monkeypatch.setattr(faults, "run_fault_task", fake)
+    monkeypatch.setattr(faults, "write_figure", lambda path, rows: None)
+    tasks = faults.make_tasks("base.yaml", ["dct", "pbvs"], {"dropout_rate": (0.0, 0.5)})
+    faults.run_faults(tasks[:3], workers=0, out_dir=tmp_path)  # "killed" before the last
+    assert len(calls) == 3
+    with open(tmp_path / faults.ROWS_FILE, "a") as f:
+        f.write('{"task_key": "cut sh')  # the line a kill cut short
+    summary = faults.run_faults(tasks, workers=0, out_dir=tmp_path)
+    assert calls[3:] == [(tasks[3].method, tasks[3].level)]
+    assert summary.trials == 4
+    with open(tmp_path / "faults.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 4 and "task_key" not in rows[0]
