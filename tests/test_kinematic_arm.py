@@ -274,19 +274,21 @@ AGREEMENT_CASES = [
 
 
 def test_kinematic_arm_follows_a_planned_trajectory():
-    """A global plan's q_d is not the integral of its v_d; the arm still ends on it."""
+    """A global plan's q_d is not the integral of its v_d; the arm still ends on it (a target
+    at rest: one plan, finished well before the end)."""
     scenario = with_plant(
         load_scenario(scenarios_dir() / "translation.yaml", overrides="duration_s: 6.0"),
         "kinematic",
     )
+    scenario = dataclasses.replace(
+        scenario, target=dataclasses.replace(scenario.target, motion=[]))
     tracking = build_tracking_diagram(scenario, "global-plan")
     simulator = Simulator(tracking.diagram)
     simulator.AdvanceTo(scenario.duration_s)
     context = simulator.get_context()
     x = tracking.diagram.GetOutputPort("gen3.state_estimated").Eval(context)
     x_d = tracking.diagram.GetOutputPort("gen3.desired_state").Eval(context)
-    # The last plan ended 0.44 s before the end; the actuator lag has closed all but 1e-5 rad.
-    np.testing.assert_allclose(x[:7], x_d[:7], atol=1e-4)
+    np.testing.assert_allclose(x[:7], x_d[:7], atol=1e-6)
 
 
 @pytest.mark.parametrize("name,method", AGREEMENT_CASES)
