@@ -61,9 +61,11 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
         assert row["error"] == ""
         assert float(row["sim_duration_s"]) == pytest.approx(1.0, abs=0.02)
         for column in header:
-            if column in ("error", "duration_s"):
+            if column in ("error", "duration_s", "min_obstacle_distance_m"):
                 continue
             assert row[column] != "", (row["method"], column)
+        # Neither scenario has an obstacle: no obstacle distance to report.
+        assert row["min_obstacle_distance_m"] == ""
         # An unsettled trial has no settling time; a settled one has a finite one.
         assert (row["duration_s"] == "") == (row["settled"] == "False")
     assert {r["category"] for r in rows if r["scenario"] == "mixed_disturbance"} == {"mixed"}
