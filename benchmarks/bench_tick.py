@@ -2,9 +2,11 @@
 
 Prints, for the paper's method on the mixed-disturbance scenario:
 
-1. each piece of one 10 ms control tick (medians of ``--repeats``), measured on a context taken
-   from a running trial; the camera and the gate run at the frame rate, so their share of a
-   control tick (amortized) is their cost times frame rate / control rate;
+1. each piece of one 10 ms control tick of the default ``dct`` (goal filter, tracker, law,
+   differential IK with its safety layer; medians of ``--repeats``), measured on a context
+   taken from a running trial; the camera, the gate and the goal filter's update run at the
+   frame rate, so their share of a control tick (amortized) is their cost times frame rate /
+   control rate;
 2. the read-outs around the controller (gripper pose sensor, collision monitor);
 3. the whole loop per control tick (CPU time of ``Simulator.AdvanceTo`` divided by the
    ticks, kinematic arm: everything but the plant);
@@ -88,6 +90,8 @@ def _callbacks(scenario, method):
 
 
 def _tick_pieces(scenario, repeats):
+    """Median cost of each piece of the default ``dct`` tick, on a context from a running
+    trial: each piece's own computation, its inputs already evaluated."""
     tracking = build_tracking_diagram(scenario, "dct")
     simulator = Simulator(tracking.diagram)
     simulator.Initialize()
@@ -95,8 +99,8 @@ def _tick_pieces(scenario, repeats):
     root = simulator.get_context()
     diagram = tracking.diagram
     controller = tracking.controller
-    generator = controller.GetSubsystemByName("dct_generator")
-    selector = controller.GetSubsystemByName("constraint_point_selector")
+    tracker = controller.GetSubsystemByName("dct_tracker")
+    goal_filter = controller.GetSubsystemByName("goal_filter")
     law = controller.GetSubsystemByName("pose_velocity_controller")
     diff_ik = controller.GetSubsystemByName("diff_ik")
     camera = diagram.GetSubsystemByName("camera")
@@ -104,17 +108,14 @@ def _tick_pieces(scenario, repeats):
     gripper = diagram.GetSubsystemByName("gripper_pose")
     monitor = diagram.GetSubsystemByName("collision_monitor")
 
-    gen_context = generator.GetMyContextFromRoot(root)
-    sel_context = selector.GetMyContextFromRoot(root)
+    tracker_context = tracker.GetMyContextFromRoot(root)
+    filter_context = goal_filter.GetMyContextFromRoot(root)
     law_context = law.GetMyContextFromRoot(root)
     ik_context = diff_ik.GetMyContextFromRoot(root)
-    X_WGoal = generator.GetInputPort("X_WGoal").Eval(gen_context)
-    X_WStart = generator.start_pose(gen_context)
-    trajectory = generator.get_output_port().Eval(gen_context)
-    state = sel_context.get_discrete_state(0).get_value().copy()
-    V = law.get_output_port().Eval(law_context)
-    q = ik_context.get_discrete_state(0).get_value().copy()
-    v = ik_context.get_discrete_state(1).get_value().copy()
+    # Evaluate every input once, so that each piece below pays for itself only.
+    law.get_output_port().Eval(law_context)
+    diff_ik.GetInputPort("V_WE_desired").Eval(ik_context)
+    ik_state = diff_ik.AllocateDiscreteVariables()
     frame = camera.get_output_port().Eval(camera.GetMyContextFromRoot(root))
     X_WC = frame.X_WC
     p_WK = tracking.target.motion.keypoints_W(1.0)
@@ -122,25 +123,25 @@ def _tick_pieces(scenario, repeats):
     gate = estimator.gate(estimator.GetMyContextFromRoot(root))
     gripper_context = gripper.GetMyContextFromRoot(root)
     monitor_context = monitor.GetMyContextFromRoot(root)
-    penetration = BasicVector(2)
+    penetration = BasicVector(monitor.GetOutputPort("penetration").size())
+    velocity = BasicVector(6)
+    kalman = goal_filter.filter(filter_context)
+    t = root.get_time()
+    X_WGoal = goal_filter.GetInputPort("X_WGoal").Eval(filter_context)
 
-    from dct_drake.selector import select_control_point
-    from dct_drake.systems.control_laws import pose_differential_velocity
-    from dct_drake.trajectory import roll_generalized_trajectory
+    def tracker_tick():
+        tracker._cache = (None, None)  # the tick memoizes its result per time and state
+        tracker._tick(tracker_context)
 
-    primitive = generator._primitive
-    X_WNext = trajectory.pose(trajectory.coordinates[int(state[0])])
-    X_WE = law.GetInputPort("X_WE").Eval(law_context)
     share = scenario.perception.frame_rate_hz / scenario.control_rate_hz
     controller_rows = [
-        ("generalized trajectory (rollout + pose coordinates)", 1.0,
-         lambda: roll_generalized_trajectory(primitive, X_WStart, X_WGoal)),
-        ("constraint-point selection", 1.0,
-         lambda: select_control_point(trajectory.coordinates, trajectory.goal, state[1:],
-                                      int(state[0]))),
-        ("control point to pose", 1.0, lambda: trajectory.pose(trajectory.coordinates[5])),
-        ("pose-differential law", 1.0, lambda: pose_differential_velocity(X_WE, X_WNext, 0.01)),
-        ("differential IK (QP)", 1.0, lambda: diff_ik._solve(q, v, V)),
+        ("goal filter: estimate at the present", 1.0, lambda: kalman.predict(t)),
+        ("goal filter: measurement update (copy on write)", share,
+         lambda: copy.deepcopy(kalman).update(t + 0.01, X_WGoal)),
+        ("tracker tick (eta, rollouts, rule, twist)", 1.0, tracker_tick),
+        ("feed-forward pose law", 1.0, lambda: law._calc_velocity(law_context, velocity)),
+        ("differential IK + safety layer (update)", 1.0,
+         lambda: diff_ik._update(ik_context, ik_state)),
         ("camera frame (projection, noise, PnP)", share,
          lambda: camera.camera.capture(1.0, X_WC, p_WK, p_TK=p_TK, queue=False)),
         ("measurement gate", share,

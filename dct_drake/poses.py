@@ -170,8 +170,12 @@ def pose_to_coordinates(X_WE, *, R_ref=None, kind="rotation_vector"):
     identity) is usually the start orientation.
     """
     _check_kind(kind)
-    R_ref = RotationMatrix() if R_ref is None else RotationMatrix(_as_matrix(R_ref))
-    R_rel = R_ref.InvertAndCompose(X_WE.rotation())
+    if R_ref is None:
+        R_rel = X_WE.rotation()
+    else:
+        if not isinstance(R_ref, RotationMatrix):
+            R_ref = RotationMatrix(_as_matrix(R_ref))
+        R_rel = R_ref.InvertAndCompose(X_WE.rotation())
     if kind == "rotation_vector":
         angle_axis = R_rel.ToAngleAxis()
         o = angle_axis.angle() * angle_axis.axis()
@@ -193,8 +197,11 @@ def coordinates_to_pose(q, *, R_ref=None, kind="rotation_vector"):
         R_rel = RotationMatrix() if angle == 0.0 else RotationMatrix(AngleAxis(angle, o / angle))
     else:
         R_rel = RotationMatrix(RollPitchYaw(o))
-    R_ref = RotationMatrix() if R_ref is None else RotationMatrix(_as_matrix(R_ref))
-    return RigidTransform(R_ref @ R_rel, q[:3])
+    if R_ref is None:
+        return RigidTransform(R_rel, q[:3])
+    if not isinstance(R_ref, RotationMatrix):
+        R_ref = RotationMatrix(_as_matrix(R_ref))
+    return RigidTransform(R_ref.multiply(R_rel), q[:3])
 
 
 def positions_rotations_to_coordinates(

@@ -153,6 +153,11 @@ def _first_order_hold(params, eta, h):
     return Phi, P0 - P1, P1
 
 
+_SHARED_MAPS = {}
+"""Rollout maps by (fit, eta), shared by the primitives of one process (read-only arrays)."""
+_MAX_SHARED_MAPS = 256
+
+
 @dataclass(frozen=True)
 class _RolloutMaps:
     """Linear maps from (start, start velocity, goal) to the samples of one eta.
@@ -344,6 +349,21 @@ class DctPrimitive:
         maps = self._maps.get(eta)
         if maps is not None:
             return maps
+        # A sweep fits the same demonstration with the same parameters in every trial of a
+        # worker; the maps (hundreds of ms for a grid of etas) are shared between such fits.
+        key = (repr(self.params), self.dt, self.num_samples, self.gamma,
+               self.weights.tobytes(), eta)
+        maps = _SHARED_MAPS.get(key)
+        if maps is None:
+            maps = _SHARED_MAPS[key] = self._compute_rollout_maps(eta)
+            if len(_SHARED_MAPS) > _MAX_SHARED_MAPS:
+                _SHARED_MAPS.pop(next(iter(_SHARED_MAPS)))
+        if len(self._maps) >= self._MAX_CACHED_ETAS:
+            self._maps.pop(next(iter(self._maps)))
+        self._maps[eta] = maps
+        return maps
+
+    def _compute_rollout_maps(self, eta):
         params = self.params
         M = self.num_rollout_samples(eta)
         Phi, Gamma0, Gamma1 = _first_order_hold(params, eta, self.dt)
@@ -381,9 +401,8 @@ class DctPrimitive:
             X_shape=np.ascontiguousarray(shape[:, 0, :]),
             V_shape=np.ascontiguousarray(shape[:, 1, :]),
         )
-        if len(self._maps) >= self._MAX_CACHED_ETAS:
-            self._maps.pop(next(iter(self._maps)))
-        self._maps[eta] = maps
+        for array in (maps.L_x, maps.L_v, maps.X_shape, maps.V_shape):
+            array.setflags(write=False)
         return maps
 
     def prepare(self, eta=None):

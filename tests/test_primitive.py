@@ -312,3 +312,22 @@ def test_goal_sensitivity_is_the_derivative_of_the_rollout(forcing, eta):
     # A sample at the start does not move with the goal; the last one moves with it.
     assert abs(S[0, 0]) < 1e-12
     assert S[-1, 0] == pytest.approx(1.0, abs=0.02)
+
+
+def test_fits_of_one_demo_share_their_rollout_maps_read_only():
+    """A sweep fits the same demonstration in every trial: the second fit reuses the
+    first one's maps (the same arrays), which nothing can modify, and rolls out the same;
+    a fit with other parameters gets its own."""
+    demo = _approach_demo()
+    first = DctPrimitive.fit(demo, DT)
+    X_first = first.rollout(demo[0], demo[-1] + 0.05, eta=1.3)
+    second = DctPrimitive.fit(demo, DT)
+    X_second = second.rollout(demo[0], demo[-1] + 0.05, eta=1.3)
+    np.testing.assert_array_equal(X_second, X_first)
+    maps = second._maps[1.3]
+    assert maps is first._maps[1.3]
+    with pytest.raises(ValueError):
+        maps.L_x[0, 0] = 1.0
+    other = DctPrimitive.fit(demo, DT, DctParams(num_basis=12))
+    other.rollout(demo[0], demo[-1], eta=1.3)
+    assert other._maps[1.3] is not maps

@@ -257,6 +257,7 @@ class GoalFilterSystem(LeafSystem):
             "X_WGoal_filtered", lambda: Value(RigidTransform()), self._calc_pose
         )
         self.DeclareVectorOutputPort("V_WGoal", 6, self._calc_velocity)
+        self._last_estimate = (None, None, None)  # (filter, time, its estimate)
 
     def _reset(self, context, state):
         state.get_mutable_abstract_state(self._state_index).set_value(
@@ -285,7 +286,13 @@ class GoalFilterSystem(LeafSystem):
 
     def _estimate(self, context):
         goal_filter = context.get_abstract_state(self._state_index).get_value().value[0]
-        return goal_filter.predict(context.get_time())
+        # Both outputs ask at each tick; the filter is never changed in place (copy on write).
+        t = context.get_time()
+        last_filter, last_t, estimate = self._last_estimate
+        if last_filter is not goal_filter or last_t != t:
+            estimate = goal_filter.predict(t)
+            self._last_estimate = (goal_filter, t, estimate)
+        return estimate
 
     def _calc_pose(self, context, output):
         estimate = self._estimate(context)
@@ -379,7 +386,19 @@ class TimeScaledDctTracker(LeafSystem):
         )
 
     def _pose_of(self, R_WStart):
-        return lambda q: coordinates_to_pose(q, R_ref=R_WStart, kind=self._kind)
+        """coordinates -> X_W (a shared RigidTransform: do not modify), memoized: a tick
+        asks for the control point's pose several times."""
+        memo = {}
+
+        def pose_of(q):
+            q = np.asarray(q, dtype=float)
+            key = q.tobytes()
+            X = memo.get(key)
+            if X is None:
+                X = memo[key] = coordinates_to_pose(q, R_ref=R_WStart, kind=self._kind)
+            return X
+
+        return pose_of
 
     def _select(self, X, goal, state):
         if state[0] < 0:
@@ -396,7 +415,7 @@ class TimeScaledDctTracker(LeafSystem):
         if self._cache[0] == key:
             return self._cache[1]
         X_WStart = context.get_abstract_state(self._start_index).get_value()
-        R_WStart = X_WStart.rotation().matrix()
+        R_WStart = X_WStart.rotation()
         pose_of = self._pose_of(R_WStart)
         start = pose_to_coordinates(X_WStart, R_ref=R_WStart, kind=self._kind)
         X_WGoal = self._goal_port.Eval(context)
@@ -412,12 +431,13 @@ class TimeScaledDctTracker(LeafSystem):
 
         i_eta = int(state[7])
         progress = 1.0
+        # Rollouts and rule points of this tick, by eta: eta often stays where it was.
+        paths = {}
         if len(self._etas) > 1 and state[0] >= 0:
             i_eta, progress = self._choose_eta_index(
-                context, start, goal, goal_rate, state, i_eta, pose_of)
+                context, start, goal, goal_rate, state, i_eta, pose_of, paths)
         eta = self._etas[i_eta]
-        X, V = self._primitive.rollout(start, goal, eta, return_velocity=True)
-        k = self._select(X, goal, state)
+        X, V, k = self._path(start, goal, eta, state, paths)
         if state[0] >= 0:
             # The path's velocity only as far as the point really moves along it: the rule
             # holds it back while the goal moves away, and then the feed-forward must not
@@ -445,10 +465,17 @@ class TimeScaledDctTracker(LeafSystem):
             return 1.0
         return float(np.clip(distance(X[k], previous) / step, lower, 1.0))
 
-    def _choose_eta_index(self, context, start, goal, goal_rate, state, i_eta, pose_of):
+    def _path(self, start, goal, eta, state, paths):
+        """(X, V, k): the trajectory at ``eta`` and the rule's point on it, memoized in
+        ``paths`` for this tick."""
+        if eta not in paths:
+            X, V = self._primitive.rollout(start, goal, eta, return_velocity=True)
+            paths[eta] = (X, V, self._select(X, goal, state))
+        return paths[eta]
+
+    def _choose_eta_index(self, context, start, goal, goal_rate, state, i_eta, pose_of, paths):
         eta_ref = self._etas[i_eta]
-        X, V = self._primitive.rollout(start, goal, eta_ref, return_velocity=True)
-        k = self._select(X, goal, state)
+        X, V, k = self._path(start, goal, eta_ref, state, paths)
         k1 = min(k + 1, len(X) - 1)
         V_path = coordinate_rate_to_twist(pose_of, X[k], V[k] * self._rate)
         A_path = (coordinate_rate_to_twist(pose_of, X[k1], V[k1] * self._rate) - V_path) / (
