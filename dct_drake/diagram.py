@@ -261,6 +261,9 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None):
         if moving_source is not None and controller.HasInputPort("obstacle_distance"):
             builder.Connect(obstacle_monitor.GetOutputPort("closest_moving"),
                             controller.GetInputPort("obstacle_distance"))
+        if moving_source is not None and controller.HasInputPort("moving_obstacle_poses"):
+            builder.Connect(moving_source.GetOutputPort("X_WO"),
+                            controller.GetInputPort("moving_obstacle_poses"))
         if moving_source is not None and controller.HasInputPort("obstacle_report"):
             builder.Connect(obstacle_monitor.GetOutputPort("report"),
                             controller.GetInputPort("obstacle_report"))

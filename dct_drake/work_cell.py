@@ -24,9 +24,10 @@ import math
 import numpy as np
 
 from pydrake.geometry import Box, ProximityProperties, SceneGraph
+from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import PdControllerGains
+from pydrake.multibody.tree import PdControllerGains, SpatialInertia
 from pydrake.systems.analysis import DiscreteTimeApproximation
 from pydrake.systems.primitives import LinearSystem
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
@@ -75,17 +76,26 @@ class WorkCell:
     """The kinematic arm's LinearSystem (None in the dynamic mode)."""
 
 
-def add_obstacles(plant, obstacles, *, static_only=False):
+def add_obstacles(plant, obstacles, *, static_only=False, moving_as_bodies=False):
     """Welds each scenario obstacle (``ObstacleConfig``) to the world as a box with collision
     and visual geometry; returns the collision geometry ids. A moving obstacle (one with
-    ``motion``) is welded at its pose as written (the planners' snapshot of the world), or
-    left out with ``static_only`` (the trial moves it: ``dct_drake.systems.obstacles``)."""
+    ``motion``) is welded at its pose as written (the planners' snapshot of the world), left
+    out with ``static_only`` (the trial moves it: ``dct_drake.systems.obstacles``), or, with
+    ``moving_as_bodies``, put on a free body of its name (a controller's model that is told
+    where the box is: set its pose with ``SetFreeBodyPose``)."""
     ids = []
     for obstacle in obstacles:
         if static_only and obstacle.motion:
             continue
         X_WO = obstacle.pose.GetDeterministicValue()
         shape = Box(*obstacle.size)
+        if moving_as_bodies and obstacle.motion:
+            body = plant.AddRigidBody(
+                obstacle.name, plant.AddModelInstance(obstacle.name),
+                SpatialInertia.SolidBoxWithMass(1.0, *obstacle.size))
+            ids.append(plant.RegisterCollisionGeometry(
+                body, RigidTransform(), shape, obstacle.name, ProximityProperties()))
+            continue
         ids.append(
             plant.RegisterCollisionGeometry(
                 plant.world_body(), X_WO, shape, obstacle.name, ProximityProperties()

@@ -4,7 +4,11 @@ closed-loop trial each on the wall scene against the obstacle-blind predictive b
 import numpy as np
 import pytest
 
+from pydrake.math import RigidTransform
+
+from dct_drake.diagram import build_tracking_diagram
 from dct_drake.methods import METHODS
+from dct_drake.methods.global_plan import _build_planning_model
 from dct_drake.methods.global_plan_opt import resample_path
 from dct_drake.methods.predictive_obstacle import (
     ClearanceModel,
@@ -14,6 +18,7 @@ from dct_drake.methods.predictive_obstacle import (
 from dct_drake.models import scenarios_dir
 from dct_drake.scenario import load_scenario
 from dct_drake.sweep.plan import METHOD_CATEGORIES
+from dct_drake.systems.sensing import pose_to_vector
 from dct_drake.trial import simulate_trial
 
 
@@ -109,3 +114,37 @@ def test_global_plan_opt_stays_clear_of_the_wall(wall_trials):
     # camera's view (``target_lost``), as the README's obstacle table reports.
     m = wall_trials["global-plan-opt"]
     assert not m.collision
+
+
+def test_clearance_model_places_moving_boxes_where_it_is_told():
+    """The obstacle-aware predictive baseline is told where the moving boxes are (as dct's
+    coupling is): its clearance follows the pose it is given, not the pose as written."""
+    scenario = _scenario("obstacle_moving_stop")
+    model = ClearanceModel(scenario)
+    assert model.num_moving == 1
+    q = np.asarray(scenario.robot.initial_q)
+    # The box far away: nothing within the influence distance.
+    far = np.concatenate([[2.0, 2.0, 2.0], np.eye(3).ravel()])
+    model.set_moving_poses(far)
+    assert model.min_distance(q) == np.inf
+    # The box 3 cm in front of the grasp frame's start: a pair at a few cm.
+    plant = _build_planning_model(scenario).plant()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    p_WE = plant.GetFrameByName("grasp_frame").CalcPoseInWorld(context).translation()
+    near = RigidTransform(p_WE + [0.0, 0.0, -0.07])  # the 8 cm box's top 3 cm below E
+    model.set_moving_poses(pose_to_vector(near))
+    assert model.min_distance(q) < 0.05
+
+
+def test_predictive_obstacle_is_fed_the_moving_box_poses():
+    tracking = build_tracking_diagram(
+        _scenario("obstacle_moving_slide"), "predictive-obstacle")
+    controller = tracking.controller
+    assert controller.HasInputPort("moving_obstacle_poses")
+    port = controller.GetInputPort("moving_obstacle_poses")
+    assert port.size() == 12
+    # Connected in the tracking diagram: a context evaluates it without a fixed value.
+    context = tracking.diagram.CreateDefaultContext()
+    X = port.Eval(controller.GetMyContextFromRoot(context))
+    assert np.all(np.isfinite(X)) and X.shape == (12,)

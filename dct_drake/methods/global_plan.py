@@ -90,14 +90,16 @@ MIN_SEGMENT_S = 0.05
 # max d^2/dtau^2 of 10 tau^3 - 15 tau^4 + 6 tau^5 (at tau = 1/2 and 1/2 -+ sqrt(3)/6).
 _MIN_JERK_PEAK = 1.875
 _MIN_JERK_ACCELERATION_PEAK = 10.0 / np.sqrt(3.0)
-def _build_planning_model(scenario):
+def _build_planning_model(scenario, *, moving_as_bodies=False):
+    """A controller's own model of the work cell and the scenario's obstacles; the moving
+    ones welded at their pose as written, or on free bodies (``add_obstacles``)."""
     # Imported here: dct_drake.diagram imports the method registry, which imports this module.
     from dct_drake.work_cell import add_obstacles
 
     builder = RobotDiagramBuilder(time_step=0.0)
     plant = builder.plant()
     models.load_workcell(plant, parser=builder.parser())
-    add_obstacles(plant, scenario.obstacles)
+    add_obstacles(plant, scenario.obstacles, moving_as_bodies=moving_as_bodies)
     plant.Finalize()
     return builder.Build()
 

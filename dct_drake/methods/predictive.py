@@ -37,9 +37,10 @@ MAX_ANGULAR_ACCELERATION = 6.0
 FILTER_ALPHA = 0.3
 
 
-def make_horizon_qp(period_s):
-    """The predictive baseline's QP with the documented parameters."""
-    return HorizonQp(
+def make_horizon_qp(period_s, qp_class=HorizonQp):
+    """The predictive baseline's QP (``qp_class``, a ``HorizonQp``) with the documented
+    parameters."""
+    return qp_class(
         num_steps=NUM_STEPS,
         step_s=STEP_S,
         period_s=period_s,
@@ -53,20 +54,34 @@ def make_horizon_qp(period_s):
 def make_predictive_controller(inputs):
     """Goal-velocity estimate, constant-velocity prediction, short-horizon QP."""
     period = 1.0 / inputs.scenario.control_rate_hz
+    return make_predictive_diagram(
+        inputs, PredictiveController(qp=make_horizon_qp(period), period_s=period),
+        name="predictive")
+
+
+def make_predictive_diagram(inputs, law, *, name):
+    """The controller diagram around a ``PredictiveController`` ``law`` (added as ``name``):
+    the goal-velocity estimator feeding it, the shared differential-IK commander after it.
+    A ``q_commanded`` input of the law is fed the joint interpolator's output, and a
+    ``moving_obstacle_poses`` input is exported (the tracking diagram connects it)."""
+    period = 1.0 / inputs.scenario.control_rate_hz
     builder = DiagramBuilder()
     estimator = builder.AddNamedSystem(
         "goal_velocity_estimator", GoalVelocityEstimator(period_s=period, alpha=FILTER_ALPHA)
     )
-    law = builder.AddNamedSystem(
-        "predictive", PredictiveController(qp=make_horizon_qp(period), period_s=period)
-    )
+    builder.AddNamedSystem(name, law)
     diff_ik = add_diff_ik(builder, inputs)
     builder.ExportInput(law.GetInputPort("X_WGoal"), "X_WGoal")
     builder.ConnectInput("X_WGoal", estimator.GetInputPort("X_WGoal"))
     builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
     builder.Connect(estimator.GetOutputPort("V_WGoal"), law.GetInputPort("V_WGoal"))
+    if law.HasInputPort("q_commanded"):
+        builder.Connect(builder.GetSubsystemByName("joint_interpolator").get_output_port(),
+                        law.GetInputPort("q_commanded"))
+    if law.HasInputPort("moving_obstacle_poses"):
+        builder.ExportInput(law.GetInputPort("moving_obstacle_poses"), "moving_obstacle_poses")
     builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
     export_diff_ik(builder, diff_ik)
     diagram = builder.Build()
-    diagram.set_name("predictive_controller")
+    diagram.set_name(f"{name}_controller")
     return diagram

@@ -29,28 +29,12 @@ between the gripper and the goal is a local minimum it can slide along but not p
 
 import numpy as np
 
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.common.value import Value
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from dct_drake import models
-from dct_drake.methods.common import add_diff_ik, export_diff_ik
-from dct_drake.methods.predictive import (
-    FILTER_ALPHA,
-    MAX_ANGULAR_ACCELERATION,
-    MAX_LINEAR_ACCELERATION,
-    NUM_STEPS,
-    SMOOTHNESS,
-    STEP_S,
-    TERMINAL_WEIGHT,
-)
-from dct_drake.systems.baselines import (
-    GoalVelocityEstimator,
-    HorizonQp,
-    pose_error_twist,
-    saturate_twist,
-)
+from dct_drake.methods.predictive import make_horizon_qp, make_predictive_diagram
+from dct_drake.systems.baselines import HorizonQp, PredictiveController
 
 INFLUENCE_M = 0.10
 SAFETY_M = 0.015
@@ -116,14 +100,16 @@ class ConstrainedHorizonQp(HorizonQp):
 
 class ClearanceModel:
     """Robot-vs-environment signed distances and their twist-space damper rows, on its own
-    model of the work cell and the scenario's obstacles."""
+    model of the work cell and the scenario's obstacles. A moving obstacle sits on a free
+    body that ``set_moving_poses`` places where the trial says it is (the same information
+    ``dct``'s coupling gets); until then at its pose as written."""
 
     def __init__(self, scenario, *, influence=INFLUENCE_M, safety=SAFETY_M, tau=TAU_S,
                  max_pairs=MAX_PAIRS):
         # Imported here: global_plan builds the same planning model.
         from dct_drake.methods.global_plan import _build_planning_model
 
-        self._model = _build_planning_model(scenario)
+        self._model = _build_planning_model(scenario, moving_as_bodies=True)
         self._plant = self._model.plant()
         self._scene_graph = self._model.scene_graph()
         self._context = self._model.CreateDefaultContext()
@@ -131,14 +117,37 @@ class ClearanceModel:
         self._sg_context = self._scene_graph.GetMyContextFromRoot(self._context)
         self._gen3 = self._plant.GetModelInstanceByName(models.GEN3_MODEL_NAME)
         self._frame_E = self._plant.GetFrameByName(models.GRASP_FRAME, self._gen3)
+        self._moving = [self._plant.GetBodyByName(o.name)
+                        for o in scenario.obstacles if o.motion]
+        for body, obstacle in zip(self._moving, [o for o in scenario.obstacles if o.motion]):
+            self._plant.SetFreeBodyPose(self._plant_context, body,
+                                        obstacle.pose.GetDeterministicValue())
+        # The arm's columns of a Jacobian over every velocity (the free bodies' come too).
+        self._arm_velocities = self._plant.GetVelocitiesFromArray(
+            self._gen3, np.arange(self._plant.num_velocities(), dtype=float)).astype(int)
         self.influence, self.safety, self.tau = float(influence), float(safety), float(tau)
         self.max_pairs = int(max_pairs)
+
+    @property
+    def num_moving(self):
+        """How many moving obstacles the model has."""
+        return len(self._moving)
+
+    def set_moving_poses(self, X_WO):
+        """Places the moving obstacles at the poses ``X_WO`` (12 numbers each, p then R
+        row-major, in the scenario's order: ``MovingObstacleSource``'s ``X_WO``)."""
+        rows = np.asarray(X_WO, dtype=float).reshape(len(self._moving), 12)
+        for body, row in zip(self._moving, rows):
+            if np.all(np.isfinite(row)):
+                self._plant.SetFreeBodyPose(
+                    self._plant_context, body,
+                    RigidTransform(RotationMatrix(row[3:].reshape(3, 3)), row[:3]))
 
     def pairs(self, q):
         """Robot-vs-environment pairs within the influence distance at q, closest first:
         a list of ``(distance, n_W, body, p_BP)`` (m; unit normal obstacle -> robot, world;
         the robot body; its witness point in the body frame, m)."""
-        self._plant.SetPositions(self._plant_context, np.asarray(q, dtype=float))
+        self._plant.SetPositions(self._plant_context, self._gen3, np.asarray(q, dtype=float))
         query = self._scene_graph.get_query_output_port().Eval(self._sg_context)
         inspector = query.inspector()
         found = []
@@ -171,15 +180,16 @@ class ClearanceModel:
         if not found:
             return np.zeros((0, 6)), np.zeros(0), np.zeros(0)
         world = self._plant.world_frame()
+        arm = self._arm_velocities
         J_WE = self._plant.CalcJacobianSpatialVelocity(
             self._plant_context, JacobianWrtVariable.kV, self._frame_E, np.zeros(3), world,
-            world)
+            world)[:, arm]
         J_pinv = np.linalg.pinv(J_WE)
         A, b = [], []
         for distance, n_W, body, p_BP in found:
             J_WP = self._plant.CalcJacobianTranslationalVelocity(
                 self._plant_context, JacobianWrtVariable.kV, body.body_frame(), p_BP, world,
-                world)
+                world)[:, arm]
             a, bound = velocity_damper_row(n_W, J_WP, distance, safety=self.safety,
                                            tau=self.tau)
             A.append(a @ J_pinv)
@@ -187,7 +197,7 @@ class ClearanceModel:
         return np.array(A), np.array(b), np.array([f[0] for f in found])
 
 
-class ObstaclePredictiveController(LeafSystem):
+class ObstaclePredictiveController(PredictiveController):
     """``PredictiveController`` with the clearance rows of ``ClearanceModel``.
 
     .. pydrake_system::
@@ -198,85 +208,45 @@ class ObstaclePredictiveController(LeafSystem):
         - X_WE
         - V_WGoal
         - q_commanded
+        - moving_obstacle_poses (when the scenario has moving obstacles)
         output_ports:
         - V_WE_desired
 
     ``q_commanded`` (the joint interpolator's ``[q_d, v_d]``; only q_d is read) is where the
-    signed distances are evaluated. Otherwise as ``PredictiveController``: the QP is solved when
-    the commander evaluates the output at a tick, and the update stores the command.
+    signed distances are evaluated, before each solve; ``moving_obstacle_poses`` (12 numbers
+    per moving box, ``MovingObstacleSource``'s ``X_WO``) places the moving boxes in the
+    clearance model first. Otherwise as ``PredictiveController``.
     """
 
     def __init__(self, *, qp, clearance, period_s, nq):
-        super().__init__()
-        self._qp = qp
+        super().__init__(qp=qp, period_s=period_s)
         self._clearance = clearance
         self._nq = int(nq)
-        self._goal = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
-        self._measured = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
-        self._goal_velocity = self.DeclareVectorInputPort("V_WGoal", 6)
         self._q = self.DeclareVectorInputPort("q_commanded", 2 * self._nq)
-        self._state_index = self.DeclareDiscreteState(6)
-        self._output = self.DeclareVectorOutputPort("V_WE_desired", 6, self._calc_velocity)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self._moving = None
+        if clearance.num_moving:
+            self._moving = self.DeclareVectorInputPort(
+                "moving_obstacle_poses", 12 * clearance.num_moving)
 
-    def _command(self, context):
-        V_prev = context.get_discrete_state(self._state_index).get_value()
-        q = self._q.Eval(context)[: self._nq]
-        A, b, _ = self._clearance.twist_rows(q)
+    def _prepare_qp(self, context):
+        if self._moving is not None and self._moving.HasValue(context):
+            self._clearance.set_moving_poses(self._moving.Eval(context))
+        A, b, _ = self._clearance.twist_rows(self._q.Eval(context)[: self._nq])
         self._qp.set_rows(A, b)
-        e_0 = pose_error_twist(self._measured.Eval(context), self._goal.Eval(context))
-        V_WGoal = self._goal_velocity.Eval(context)
-        if not (np.all(np.isfinite(e_0)) and np.all(np.isfinite(V_WGoal))):
-            return np.full(6, np.nan)  # no QP on a non-finite goal: the commander halts
-        V = self._qp.solve(e_0, V_WGoal, V_prev)
-        return saturate_twist(self._qp.clip(V[0], V_prev))
-
-    def _calc_velocity(self, context, output):
-        output.SetFromVector(self._command(context))
-
-    def _update(self, context, discrete_state):
-        V = self._output.Eval(context)  # As PredictiveController: from rest after a NaN.
-        discrete_state.set_value(self._state_index, V if np.all(np.isfinite(V)) else np.zeros(6))
 
 
 def make_constrained_horizon_qp(period_s):
     """The ``predictive`` QP's parameters, with the clearance rows."""
-    return ConstrainedHorizonQp(
-        num_steps=NUM_STEPS,
-        step_s=STEP_S,
-        period_s=period_s,
-        terminal_weight=TERMINAL_WEIGHT,
-        smoothness=SMOOTHNESS,
-        max_linear_acceleration=MAX_LINEAR_ACCELERATION,
-        max_angular_acceleration=MAX_ANGULAR_ACCELERATION,
-    )
+    return make_horizon_qp(period_s, ConstrainedHorizonQp)
 
 
 def make_predictive_obstacle_controller(inputs):
     """``predictive`` with signed-distance velocity-damper constraints."""
     period = 1.0 / inputs.scenario.control_rate_hz
-    builder = DiagramBuilder()
-    estimator = builder.AddNamedSystem(
-        "goal_velocity_estimator", GoalVelocityEstimator(period_s=period, alpha=FILTER_ALPHA)
+    law = ObstaclePredictiveController(
+        qp=make_constrained_horizon_qp(period),
+        clearance=ClearanceModel(inputs.scenario),
+        period_s=period,
+        nq=inputs.plant.num_positions(inputs.model_instance),
     )
-    law = builder.AddNamedSystem(
-        "predictive_obstacle",
-        ObstaclePredictiveController(
-            qp=make_constrained_horizon_qp(period),
-            clearance=ClearanceModel(inputs.scenario),
-            period_s=period,
-            nq=inputs.plant.num_positions(inputs.model_instance),
-        ),
-    )
-    diff_ik = add_diff_ik(builder, inputs)
-    builder.ExportInput(law.GetInputPort("X_WGoal"), "X_WGoal")
-    builder.ConnectInput("X_WGoal", estimator.GetInputPort("X_WGoal"))
-    builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
-    builder.Connect(estimator.GetOutputPort("V_WGoal"), law.GetInputPort("V_WGoal"))
-    builder.Connect(builder.GetSubsystemByName("joint_interpolator").get_output_port(),
-                    law.GetInputPort("q_commanded"))
-    builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
-    export_diff_ik(builder, diff_ik)
-    diagram = builder.Build()
-    diagram.set_name("predictive_obstacle_controller")
-    return diagram
+    return make_predictive_diagram(inputs, law, name="predictive_obstacle")

@@ -467,8 +467,12 @@ class PredictiveController(LeafSystem):
         self._output = self.DeclareVectorOutputPort("V_WE_desired", 6, self._calc_velocity)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
 
+    def _prepare_qp(self, context):
+        """Sets up the QP for this tick before it is solved (subclasses add constraints)."""
+
     def _command(self, context):
         V_prev = context.get_discrete_state(self._state_index).get_value()
+        self._prepare_qp(context)
         e_0 = pose_error_twist(self._measured.Eval(context), self._goal.Eval(context))
         V_WGoal = self._goal_velocity.Eval(context)
         if not (np.all(np.isfinite(e_0)) and np.all(np.isfinite(V_WGoal))):

@@ -16,6 +16,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from dct_drake.systems.sensing import pose_to_vector
 from dct_drake.obstacle_coupling import (
     CouplingOffset,
     CouplingParams,
@@ -41,11 +42,14 @@ class MovingObstacleSource(LeafSystem):
         name: MovingObstacleSource
         output_ports:
         - geometry_pose
+        - X_WO
 
     One geometry frame per moving obstacle, its box with illustration and proximity roles
     (seen in Meshcat, queried for distances). As for the target (``TargetMotionSource``),
     SceneGraph pulls the poses at every plant step, so they are sampled every
-    ``geometry_period_s`` (default 10 ms) into state and served from there.
+    ``geometry_period_s`` (default 10 ms) into state and served from there. ``X_WO`` is the
+    same poses as 12 numbers each (``sensing.pose_to_vector``), in the order of ``motions``:
+    what an obstacle-aware controller is told of the moving boxes.
     """
 
     def __init__(self, *, motions, scene_graph, geometry_period_s=0.01,
@@ -67,6 +71,7 @@ class MovingObstacleSource(LeafSystem):
         self._index = self.DeclareAbstractState(Value(self._poses(0.0)))
         self.DeclarePeriodicUnrestrictedUpdateEvent(geometry_period_s, 0.0, self._update)
         self.DeclareStateOutputPort("geometry_pose", self._index)
+        self.DeclareVectorOutputPort("X_WO", 12 * len(self._frames), self._calc_pose_vectors)
 
     @property
     def source_id(self):
@@ -89,6 +94,11 @@ class MovingObstacleSource(LeafSystem):
 
     def _update(self, context, state):
         state.get_mutable_abstract_state(self._index).set_value(self._poses(context.get_time()))
+
+    def _calc_pose_vectors(self, context, output):
+        poses = context.get_abstract_state(self._index).get_value()
+        output.SetFromVector(np.concatenate(
+            [pose_to_vector(poses.value(frame_id)) for frame_id, _ in self._frames]))
 
 
 class ClearanceReport:

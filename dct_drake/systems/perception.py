@@ -68,7 +68,54 @@ def make_gate_params(perception):
     )
 
 
-class CameraPerception(LeafSystem):
+class WristCameraSystem(LeafSystem):
+    """What every wrist camera system shares: the camera pose from ``robot_state``, the
+    frames in flight (captured each frame period by the subclass's ``_capture``, delivered
+    after the latency) and the ``frame`` output: the newest frame delivered by now, or None
+    before the first delivery. Subclasses declare their own image or keypoint inputs after
+    calling this constructor."""
+
+    def __init__(self, *, plant, camera_frame, model_instance, camera):
+        super().__init__()
+        self._plant = plant
+        self._camera_frame = camera_frame
+        self._instance = model_instance
+        self._plant_context = plant.CreateDefaultContext()
+        self._camera = camera
+        nx = plant.num_multibody_states(model_instance)
+        self._state_port = self.DeclareVectorInputPort("robot_state", nx)
+        # The frames captured and not yet superseded: the newest delivered one and those
+        # still in flight, oldest first.
+        self._frames_index = self.DeclareAbstractState(Value[object](Shared(())))
+        period = 1.0 / camera.scheduler.frame_rate_hz
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._capture)
+        self.DeclareAbstractOutputPort("frame", lambda: Value[object](None), self._calc_frame)
+
+    @property
+    def camera(self):
+        return self._camera
+
+    def _X_WC(self, context):
+        q = self._state_port.Eval(context)[: self._plant.num_positions(self._instance)]
+        self._plant.SetPositions(self._plant_context, self._instance, q)
+        return self._camera_frame.CalcPoseInWorld(self._plant_context)
+
+    def _frames(self, context):
+        return context.get_abstract_state(self._frames_index).get_value().value
+
+    def _store(self, state, frames, frame, t):
+        """Keeps ``frame`` (captured at t) with the frames still needed."""
+        state.get_mutable_abstract_state(self._frames_index).set_value(
+            Shared(frames_in_flight(frames, frame, t)))
+
+    def _capture(self, context, state):
+        raise NotImplementedError
+
+    def _calc_frame(self, context, output):
+        output.set_value(delivered_frame(self._frames(context), context.get_time()))
+
+
+class CameraPerception(WristCameraSystem):
     """The wrist camera: captures the target's keypoints and delivers frames late.
 
     .. pydrake_system::
@@ -88,46 +135,20 @@ class CameraPerception(LeafSystem):
     """
 
     def __init__(self, *, plant, camera_frame, model_instance, camera, p_TK):
-        super().__init__()
-        self._plant = plant
-        self._camera_frame = camera_frame
-        self._instance = model_instance
-        self._plant_context = plant.CreateDefaultContext()
-        self._camera = camera
+        super().__init__(plant=plant, camera_frame=camera_frame, model_instance=model_instance,
+                         camera=camera)
         self._p_TK = np.asarray(p_TK, dtype=float)
-        nx = plant.num_multibody_states(model_instance)
-        self._state_port = self.DeclareVectorInputPort("robot_state", nx)
         self._keypoints_port = self.DeclareVectorInputPort("keypoints_W", self._p_TK.size)
-        # The frames captured and not yet superseded: the newest delivered one and those
-        # still in flight, oldest first.
-        self._frames_index = self.DeclareAbstractState(Value[object](Shared(())))
-        period = 1.0 / camera.scheduler.frame_rate_hz
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._capture)
-        self.DeclareAbstractOutputPort("frame", lambda: Value[object](None), self._calc_frame)
-
-    @property
-    def camera(self):
-        return self._camera
-
-    def _X_WC(self, context):
-        q = self._state_port.Eval(context)[: self._plant.num_positions(self._instance)]
-        self._plant.SetPositions(self._plant_context, self._instance, q)
-        return self._camera_frame.CalcPoseInWorld(self._plant_context)
 
     def _capture(self, context, state):
         t = context.get_time()
         p_WK = self._keypoints_port.Eval(context).reshape(-1, 3)
-        frames = context.get_abstract_state(self._frames_index).get_value().value
+        frames = self._frames(context)
         # The newest frame in state is the previous capture (the learned detector's AR(1)
         # error continues from it).
         frame = self._camera.capture(t, self._X_WC(context), p_WK, p_TK=self._p_TK,
                                      queue=False, previous=frames[-1] if frames else None)
-        state.get_mutable_abstract_state(self._frames_index).set_value(
-            Shared(frames_in_flight(frames, frame, t)))
-
-    def _calc_frame(self, context, output):
-        frames = context.get_abstract_state(self._frames_index).get_value().value
-        output.set_value(delivered_frame(frames, context.get_time()))
+        self._store(state, frames, frame, t)
 
 
 def frames_in_flight(frames, frame, t):

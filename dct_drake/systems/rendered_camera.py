@@ -6,11 +6,8 @@ delivers (``dct_drake.marker_detection.RenderedCamera``), so the same ``TargetEs
 (measurement gate, hold, lost ramp), fault injector and controllers follow unchanged.
 """
 
-import numpy as np
-
 from pydrake.common.value import Value
 from pydrake.geometry import MakeRenderEngineVtk
-from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from dct_drake import models
@@ -23,15 +20,14 @@ from dct_drake.rendering import (
     make_rgbd_sensor,
     render_engine_params,
 )
-from dct_drake.systems.perception import delivered_frame, frames_in_flight
-from dct_drake.systems.shared_state import Shared
+from dct_drake.systems.perception import WristCameraSystem
 
 MIN_KEYPOINTS = MeasurementGateParams().min_keypoints
 MAX_SAVED_LOSSES = 8
 """Frames kept at detection losses, at most (the first and the last are kept besides)."""
 
 
-class RenderedCameraPerception(LeafSystem):
+class RenderedCameraPerception(WristCameraSystem):
     """The wrist camera from rendered images: detects the box's markers, delivers frames late.
 
     .. pydrake_system::
@@ -56,29 +52,15 @@ class RenderedCameraPerception(LeafSystem):
 
     def __init__(self, *, plant, camera_frame, model_instance, camera, save_frames=True,
                  use_depth=False):
-        super().__init__()
+        super().__init__(plant=plant, camera_frame=camera_frame, model_instance=model_instance,
+                         camera=camera)
         self._use_depth = bool(use_depth)
-        self._plant = plant
-        self._camera_frame = camera_frame
-        self._instance = model_instance
-        self._plant_context = plant.CreateDefaultContext()
-        self._camera = camera
         self._save = bool(save_frames)
         self._saved = []
         self._last = None
         self._had_pose = False
-        nx = plant.num_multibody_states(model_instance)
-        self._state_port = self.DeclareVectorInputPort("robot_state", nx)
         self._color_port = self.DeclareAbstractInputPort("color_image", Value(ImageRgba8U()))
         self._depth_port = self.DeclareAbstractInputPort("depth_image", Value(ImageDepth32F()))
-        self._frames_index = self.DeclareAbstractState(Value[object](Shared(())))
-        period = 1.0 / camera.scheduler.frame_rate_hz
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._capture)
-        self.DeclareAbstractOutputPort("frame", lambda: Value[object](None), self._calc_frame)
-
-    @property
-    def camera(self):
-        return self._camera
 
     def saved_frames(self):
         """[(name, image (H, W, 3) uint8)] of the kept frames, the detection drawn."""
@@ -91,14 +73,9 @@ class RenderedCameraPerception(LeafSystem):
                                 label=f"{name} t = {t:.3f} s, {detection.num_markers} markers"))
                 for name, image, detection, t in frames]
 
-    def _X_WC(self, context):
-        q = self._state_port.Eval(context)[: self._plant.num_positions(self._instance)]
-        self._plant.SetPositions(self._plant_context, self._instance, q)
-        return self._camera_frame.CalcPoseInWorld(self._plant_context)
-
     def _capture(self, context, state):
         t = context.get_time()
-        frames = context.get_abstract_state(self._frames_index).get_value().value
+        frames = self._frames(context)
         if not frames:  # A new simulation.
             self._saved, self._last, self._had_pose = [], None, False
         frame, image, detection = self._camera.capture(
@@ -115,12 +92,7 @@ class RenderedCameraPerception(LeafSystem):
                 self._saved.append(("loss",) + entry[1:])
             self._had_pose = usable
             self._last = entry
-        state.get_mutable_abstract_state(self._frames_index).set_value(
-            Shared(frames_in_flight(frames, frame, t)))
-
-    def _calc_frame(self, context, output):
-        frames = context.get_abstract_state(self._frames_index).get_value().value
-        output.set_value(delivered_frame(frames, context.get_time()))
+        self._store(state, frames, frame, t)
 
 
 def make_rendered_camera(perception, *, model, seed):
