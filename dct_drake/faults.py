@@ -25,6 +25,7 @@ import sys
 import time
 import traceback
 
+from dct_drake.scenario import PLANT_MODES
 from dct_drake.validation import Bound, InputError, Rule, check_output_dir, check_table
 
 CARTESIAN_SPEED_LIMIT_M_S = 0.5
@@ -198,6 +199,8 @@ class FaultTask:
     method: str
     seed: int
     duration_s: float | None
+    plant: str | None = None
+    """``robot.plant`` for the trial (``dynamic`` or ``kinematic``); None: the scenario's."""
 
 
 def run_fault_task(task):
@@ -205,18 +208,20 @@ def run_fault_task(task):
     ``error`` (with its traceback in ``traceback``), never a crash of the sweep."""
     row = {
         "method": task.method, "axis": task.axis, "level": task.level, "scenario": "",
-        "seed": task.seed, "error": "", "traceback": "",
+        "plant": "", "seed": task.seed, "error": "", "traceback": "",
     }
     start, cpu_start = time.perf_counter(), time.process_time()
     try:
         import numpy as np
 
-        from dct_drake.scenario import load_scenario
+        from dct_drake.scenario import load_scenario, with_plant
         from dct_drake.trial import simulate_trial
 
         overrides = None if task.duration_s is None else f"duration_s: {float(task.duration_s)!r}"
         base = load_scenario(task.scenario_path, overrides=overrides)
-        row["scenario"] = base.name
+        if task.plant is not None:
+            base = with_plant(base, task.plant)
+        row["scenario"], row["plant"] = base.name, base.robot.plant
         scenario = apply_fault(base, task.axis, task.level)
         result = simulate_trial(scenario, task.method, seed=task.seed)
         m = result.metrics
@@ -248,12 +253,13 @@ def run_fault_task(task):
 # --- The matrix. ---------------------------------------------------------------------------
 
 
-def make_tasks(scenario_path, methods, axes, *, attempts=1, seed=0, duration_s=None):
+def make_tasks(scenario_path, methods, axes, *, attempts=1, seed=0, duration_s=None,
+               plant=None):
     """One task per method, axis level and attempt (seed ``seed + attempt``)."""
     return [
         FaultTask(
             scenario_path=str(scenario_path), axis=axis, level=level, method=method,
-            seed=seed + a, duration_s=duration_s,
+            seed=seed + a, duration_s=duration_s, plant=plant,
         )
         for axis, levels in axes.items()
         for level in levels
@@ -299,7 +305,7 @@ a re-run with the same ``--out`` runs only the rest."""
 
 def _task_key(task):
     return json.dumps([task.scenario_path, task.axis, task.level, task.method, task.seed,
-                       task.duration_s])
+                       task.duration_s] + ([task.plant] if task.plant is not None else []))
 
 
 def _stored_rows(path, tasks):
@@ -452,6 +458,10 @@ def add_faults_arguments(parser):
         help="simulated time per trial (s, default %(default)s)",
     )
     parser.add_argument("--workers", type=int, default=None, help="worker processes (0: none)")
+    parser.add_argument(
+        "--plant", choices=PLANT_MODES, default=None,
+        help="arm model of every trial, overriding the scenario's robot.plant (default: the "
+             "scenario's; the shipped one is dynamic)")
 
 
 MAX_WORKERS = 64
@@ -494,7 +504,7 @@ def faults_main(args):
         return 2
     axes = QUICK_AXES if args.quick else FAULT_AXES
     tasks = make_tasks(scenario, methods, axes, attempts=args.attempts,
-                       duration_s=args.duration)
+                       duration_s=args.duration, plant=args.plant)
     start = time.perf_counter()
     summary = run_faults(tasks, workers=args.workers, out_dir=args.out)
     wall = time.perf_counter() - start

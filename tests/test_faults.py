@@ -146,3 +146,26 @@ def test_a_rerun_keeps_the_finished_trials_and_runs_the_rest(tmp_path, monkeypat
     with open(tmp_path / "faults.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 4 and "task_key" not in rows[0]
+
+
+def test_plant_flag_runs_the_matrix_on_the_kinematic_arm(tmp_path, capsys):
+    code = main([
+        "faults", "--methods", "pbvs", "--quick", "--duration", "1.0", "--workers", "0",
+        "--plant", "kinematic", "--out", str(tmp_path),
+    ])
+    assert code == 0, capsys.readouterr().out
+    with open(tmp_path / "faults.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert rows and {row["plant"] for row in rows} == {"kinematic"}
+    assert all(row["error"] == "" for row in rows)
+    # The scenario's own arm when the flag is left out.
+    task = faults.make_tasks(scenarios_dir() / "mixed_disturbance.yaml", ["pbvs"],
+                             {"dropout_rate": (0.5,)}, duration_s=0.5)[0]
+    assert task.plant is None
+    assert faults.run_fault_task(task)["plant"] == "dynamic"
+
+
+def test_plant_flag_refuses_an_unknown_mode(capsys):
+    assert main(["faults", "--plant", "quantum"]) == 2
+    err = capsys.readouterr().err
+    assert "--plant" in err and "quantum" in err and err.count("\n") == 1
