@@ -69,7 +69,8 @@ def test_clearance_model_finds_the_wall_and_its_rows_point_away_from_it():
     q0 = np.array(scenario.robot.initial_q)
     pairs = model.pairs(q0)
     assert pairs, "the wall is within 1 m of the start"
-    distance, n_W, body, _ = pairs[0]
+    distance, n_W, body, _, v_WO = pairs[0]
+    np.testing.assert_array_equal(v_WO, np.zeros(3))  # a wall at rest
     assert distance > 0.0
     assert np.linalg.norm(n_W) == pytest.approx(1.0)
     A, b, d = model.twist_rows(q0)
@@ -148,3 +149,33 @@ def test_predictive_obstacle_is_fed_the_moving_box_poses():
     context = tracking.diagram.CreateDefaultContext()
     X = port.Eval(controller.GetMyContextFromRoot(context))
     assert np.all(np.isfinite(X)) and X.shape == (12,)
+
+
+def test_velocity_damper_row_allows_for_the_obstacle_velocity():
+    # The plane z = 0 rising at 0.1 m/s toward a point 5 cm above it: the point must rise at
+    # least 0.1 m/s faster than a still plane would demand.
+    J_WP = np.array([[0.0, 1.0], [0.0, 0.0], [0.5, 0.0]])
+    _, still = velocity_damper_row([0, 0, 1], J_WP, 0.05, safety=0.01, tau=0.2)
+    a, rising = velocity_damper_row([0, 0, 1], J_WP, 0.05, safety=0.01, tau=0.2,
+                                    v_WO=[0.3, 0.0, 0.1])
+    assert rising == pytest.approx(still + 0.1)
+    np.testing.assert_allclose(a, [0.5, 0.0])
+
+
+def test_clearance_model_estimates_the_moving_box_velocity_from_its_poses():
+    scenario = _scenario("obstacle_moving_stop")
+    model = ClearanceModel(scenario)
+    q = np.asarray(scenario.robot.initial_q)
+    plant = _build_planning_model(scenario).plant()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    p_WE = plant.GetFrameByName("grasp_frame").CalcPoseInWorld(context).translation()
+    # The box under the grasp frame, sliding at 0.2 m/s in +y: 1 mm per 5 ms.
+    model.set_moving_poses(pose_to_vector(RigidTransform(p_WE + [0.0, -0.001, -0.07])), 1.0)
+    model.set_moving_poses(pose_to_vector(RigidTransform(p_WE + [0.0, 0.0, -0.07])), 1.005)
+    pairs = model.pairs(q)
+    assert pairs
+    np.testing.assert_allclose(pairs[0][4], [0.0, 0.2, 0.0], atol=1e-9)
+    # A repeated time (two evaluations in one tick) keeps the estimate.
+    model.set_moving_poses(pose_to_vector(RigidTransform(p_WE + [0.0, 0.0, -0.07])), 1.005)
+    np.testing.assert_allclose(model.pairs(q)[0][4], [0.0, 0.2, 0.0], atol=1e-9)

@@ -43,19 +43,23 @@ MAX_PAIRS = 12
 SLACK_WEIGHT = 1e4
 
 
-def velocity_damper_row(n_W, J_WP, distance, *, safety=SAFETY_M, tau=TAU_S):
+def velocity_damper_row(n_W, J_WP, distance, *, safety=SAFETY_M, tau=TAU_S, v_WO=None):
     """One velocity-damper constraint ``a^T qdot >= b`` (a (nv,), b in m/s).
 
     ``n_W`` (3,): unit normal from the obstacle to the robot's witness point P (world);
     ``J_WP`` (3, nv): P's translational velocity Jacobian in world; ``distance`` (m): the
-    signed distance. ``a = J_WP^T n_W`` is the rate of change of the distance per joint speed,
-    ``b = -(distance - safety) / tau``.
+    signed distance; ``v_WO`` (3,): the velocity of the obstacle's witness point (m/s; None:
+    at rest). The distance changes at ``n_W . (J_WP qdot - v_WO)``, so ``a = J_WP^T n_W`` and
+    ``b = -(distance - safety) / tau + n_W . v_WO``.
     """
     n_W = np.asarray(n_W, dtype=float).reshape(3)
     J_WP = np.asarray(J_WP, dtype=float).reshape(3, -1)
     if not np.isfinite(distance):
         raise ValueError(f"velocity_damper_row: distance must be finite, got {distance!r}")
-    return J_WP.T @ n_W, -(float(distance) - safety) / tau
+    b = -(float(distance) - safety) / tau
+    if v_WO is not None:
+        b += float(n_W @ np.asarray(v_WO, dtype=float).reshape(3))
+    return J_WP.T @ n_W, b
 
 
 class ConstrainedHorizonQp(HorizonQp):
@@ -119,6 +123,8 @@ class ClearanceModel:
         self._frame_E = self._plant.GetFrameByName(models.GRASP_FRAME, self._gen3)
         self._moving = [self._plant.GetBodyByName(o.name)
                         for o in scenario.obstacles if o.motion]
+        self._last_poses = {}  # moving obstacle i -> (t, X_WO) of the last new pose
+        self._twists = {}  # body index -> (w, v) estimated from the last two poses
         for body, obstacle in zip(self._moving, [o for o in scenario.obstacles if o.motion]):
             self._plant.SetFreeBodyPose(self._plant_context, body,
                                         obstacle.pose.GetDeterministicValue())
@@ -133,20 +139,41 @@ class ClearanceModel:
         """How many moving obstacles the model has."""
         return len(self._moving)
 
-    def set_moving_poses(self, X_WO):
+    def set_moving_poses(self, X_WO, t=None):
         """Places the moving obstacles at the poses ``X_WO`` (12 numbers each, p then R
-        row-major, in the scenario's order: ``MovingObstacleSource``'s ``X_WO``)."""
+        row-major, in the scenario's order: ``MovingObstacleSource``'s ``X_WO``) of time
+        ``t`` (s); from two calls at different times, their twists by finite difference
+        (what a tracker of the boxes would estimate; zero until then)."""
         rows = np.asarray(X_WO, dtype=float).reshape(len(self._moving), 12)
-        for body, row in zip(self._moving, rows):
-            if np.all(np.isfinite(row)):
-                self._plant.SetFreeBodyPose(
-                    self._plant_context, body,
-                    RigidTransform(RotationMatrix(row[3:].reshape(3, 3)), row[:3]))
+        for i, (body, row) in enumerate(zip(self._moving, rows)):
+            if not np.all(np.isfinite(row)):
+                continue
+            X = RigidTransform(RotationMatrix(row[3:].reshape(3, 3)), row[:3])
+            previous = self._last_poses.get(i)
+            if t is not None and previous is not None and t > previous[0] + 1e-9:
+                dt = t - previous[0]
+                R_delta = X.rotation().multiply(previous[1].rotation().inverse()).ToAngleAxis()
+                self._twists[body.index()] = (
+                    R_delta.axis() * R_delta.angle() / dt,
+                    (X.translation() - previous[1].translation()) / dt)
+            if t is not None and (previous is None or t > previous[0] + 1e-9):
+                self._last_poses[i] = (t, X)
+            self._plant.SetFreeBodyPose(self._plant_context, body, X)
+
+    def _point_velocity(self, body, p_W):
+        """Velocity (m/s, world) of the point ``p_W`` of a moving box (zero: at rest)."""
+        twist = self._twists.get(body.index())
+        if twist is None:
+            return np.zeros(3)
+        w, v = twist
+        p_WO = body.EvalPoseInWorld(self._plant_context).translation()
+        return v + np.cross(w, np.asarray(p_W) - p_WO)
 
     def pairs(self, q):
         """Robot-vs-environment pairs within the influence distance at q, closest first:
-        a list of ``(distance, n_W, body, p_BP)`` (m; unit normal obstacle -> robot, world;
-        the robot body; its witness point in the body frame, m)."""
+        a list of ``(distance, n_W, body, p_BP, v_WO)`` (m; unit normal obstacle -> robot,
+        world; the robot body; its witness point in the body frame, m; the velocity of the
+        obstacle's witness point, m/s, zero for an obstacle at rest)."""
         self._plant.SetPositions(self._plant_context, self._gen3, np.asarray(q, dtype=float))
         query = self._scene_graph.get_query_output_port().Eval(self._sg_context)
         inspector = query.inspector()
@@ -161,10 +188,17 @@ class ClearanceModel:
             # nhat_BA_W points from B's witness point to A's.
             if robot_A:
                 body, gid, p_GP, n_W = body_A, pair.id_A, pair.p_ACa, pair.nhat_BA_W
+                other, other_gid, p_GQ = body_B, pair.id_B, pair.p_BCb
             else:
                 body, gid, p_GP, n_W = body_B, pair.id_B, pair.p_BCb, -pair.nhat_BA_W
+                other, other_gid, p_GQ = body_A, pair.id_A, pair.p_ACa
             p_BP = inspector.GetPoseInFrame(gid).multiply(p_GP)
-            found.append((float(pair.distance), np.array(n_W), body, p_BP))
+            v_WO = np.zeros(3)
+            if other.index() in self._twists:
+                p_WQ = other.EvalPoseInWorld(self._plant_context).multiply(
+                    inspector.GetPoseInFrame(other_gid).multiply(p_GQ))
+                v_WO = self._point_velocity(other, p_WQ)
+            found.append((float(pair.distance), np.array(n_W), body, p_BP, v_WO))
         found.sort(key=lambda item: item[0])
         return found[: self.max_pairs]
 
@@ -186,12 +220,12 @@ class ClearanceModel:
             world)[:, arm]
         J_pinv = np.linalg.pinv(J_WE)
         A, b = [], []
-        for distance, n_W, body, p_BP in found:
+        for distance, n_W, body, p_BP, v_WO in found:
             J_WP = self._plant.CalcJacobianTranslationalVelocity(
                 self._plant_context, JacobianWrtVariable.kV, body.body_frame(), p_BP, world,
                 world)[:, arm]
             a, bound = velocity_damper_row(n_W, J_WP, distance, safety=self.safety,
-                                           tau=self.tau)
+                                           tau=self.tau, v_WO=v_WO)
             A.append(a @ J_pinv)
             b.append(bound)
         return np.array(A), np.array(b), np.array([f[0] for f in found])
@@ -230,7 +264,7 @@ class ObstaclePredictiveController(PredictiveController):
 
     def _prepare_qp(self, context):
         if self._moving is not None and self._moving.HasValue(context):
-            self._clearance.set_moving_poses(self._moving.Eval(context))
+            self._clearance.set_moving_poses(self._moving.Eval(context), context.get_time())
         A, b, _ = self._clearance.twist_rows(self._q.Eval(context)[: self._nq])
         self._qp.set_rows(A, b)
 
