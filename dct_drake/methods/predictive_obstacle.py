@@ -13,9 +13,11 @@ frame's twists planned over 0.5 s under velocity and acceleration bounds; see
    configuration differential IK integrates from); only robot-vs-environment pairs are kept,
    the ``MAX_PAIRS`` closest;
 2. each pair, distance d, unit normal n_W from the obstacle's witness point to the robot's,
-   robot witness point P on body B, becomes ``n_W^T J_WP qdot >= -(d - SAFETY_M) / TAU_S``
-   (the distance may shrink at most at the rate that reaches ``SAFETY_M`` = 1.5 cm in
-   ``TAU_S`` = 0.2 s, exponentially; inside ``SAFETY_M`` the robot must move away);
+   robot witness point P on body B, becomes ``n_W^T J_WP qdot >= -(d - SAFETY_M) / TAU_S +
+   n_W^T v_O`` (the distance may shrink at most at the rate that reaches ``SAFETY_M`` =
+   1.5 cm in ``TAU_S`` = 0.2 s, exponentially; inside ``SAFETY_M`` the robot must move away;
+   ``v_O`` is the velocity of the obstacle's witness point: a moving box's, estimated from the
+   poses the controller is told each tick, ``ClearanceModel.set_moving_poses``);
 3. the QP's variables are grasp-frame twists, so the joint-space row is mapped to the twist by
    the pseudo-inverse of E's spatial Jacobian, ``qdot ~ J_WE^+ V`` (the differential-IK
    commander's least-squares solution, without its posture term: an approximation), and the
