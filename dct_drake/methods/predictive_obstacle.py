@@ -36,7 +36,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from dct_drake import models
 from dct_drake.methods.predictive import make_horizon_qp, make_predictive_diagram
-from dct_drake.systems.baselines import HorizonQp, PredictiveController
+from dct_drake.obstacles import is_moving
+from dct_drake.systems.baselines import HorizonQp, PredictiveController, pose_error_twist
 
 INFLUENCE_M = 0.10
 SAFETY_M = 0.015
@@ -123,11 +124,11 @@ class ClearanceModel:
         self._sg_context = self._scene_graph.GetMyContextFromRoot(self._context)
         self._gen3 = self._plant.GetModelInstanceByName(models.GEN3_MODEL_NAME)
         self._frame_E = self._plant.GetFrameByName(models.GRASP_FRAME, self._gen3)
-        self._moving = [self._plant.GetBodyByName(o.name)
-                        for o in scenario.obstacles if o.motion]
-        self._last_poses = {}  # moving obstacle i -> (t, X_WO) of the last new pose
-        self._twists = {}  # body index -> (w, v) estimated from the last two poses
-        for body, obstacle in zip(self._moving, [o for o in scenario.obstacles if o.motion]):
+        moving = [o for o in scenario.obstacles if is_moving(o)]
+        self._moving = [self._plant.GetBodyByName(o.name) for o in moving]
+        self._last_poses = {}  # body index -> (t, X_WO) of its last new pose
+        self._twists = {}  # body index -> [w; v] estimated from its last two poses
+        for body, obstacle in zip(self._moving, moving):
             self._plant.SetFreeBodyPose(self._plant_context, body,
                                         obstacle.pose.GetDeterministicValue())
         # The arm's columns of a Jacobian over every velocity (the free bodies' come too).
@@ -147,29 +148,27 @@ class ClearanceModel:
         ``t`` (s); from two calls at different times, their twists by finite difference
         (what a tracker of the boxes would estimate; zero until then)."""
         rows = np.asarray(X_WO, dtype=float).reshape(len(self._moving), 12)
-        for i, (body, row) in enumerate(zip(self._moving, rows)):
+        for body, row in zip(self._moving, rows):
             if not np.all(np.isfinite(row)):
                 continue
             X = RigidTransform(RotationMatrix(row[3:].reshape(3, 3)), row[:3])
-            previous = self._last_poses.get(i)
-            if t is not None and previous is not None and t > previous[0] + 1e-9:
-                dt = t - previous[0]
-                R_delta = X.rotation().multiply(previous[1].rotation().inverse()).ToAngleAxis()
-                self._twists[body.index()] = (
-                    R_delta.axis() * R_delta.angle() / dt,
-                    (X.translation() - previous[1].translation()) / dt)
+            previous = self._last_poses.get(body.index())
             if t is not None and (previous is None or t > previous[0] + 1e-9):
-                self._last_poses[i] = (t, X)
+                if previous is not None:
+                    self._twists[body.index()] = pose_error_twist(previous[1], X) / (
+                        t - previous[0])
+                self._last_poses[body.index()] = (t, X)
             self._plant.SetFreeBodyPose(self._plant_context, body, X)
 
-    def _point_velocity(self, body, p_W):
-        """Velocity (m/s, world) of the point ``p_W`` of a moving box (zero: at rest)."""
+    def _point_velocity(self, body, p_GQ, inspector, geometry_id):
+        """Velocity (m/s, world) of the point ``p_GQ`` (in the frame of ``geometry_id``) of
+        a moving box's ``body`` (zero: at rest, or no twist estimated yet)."""
         twist = self._twists.get(body.index())
         if twist is None:
             return np.zeros(3)
-        w, v = twist
-        p_WO = body.EvalPoseInWorld(self._plant_context).translation()
-        return v + np.cross(w, np.asarray(p_W) - p_WO)
+        X_WB = body.EvalPoseInWorld(self._plant_context)
+        p_WQ = X_WB.multiply(inspector.GetPoseInFrame(geometry_id).multiply(p_GQ))
+        return twist[3:] + np.cross(twist[:3], p_WQ - X_WB.translation())
 
     def pairs(self, q):
         """Robot-vs-environment pairs within the influence distance at q, closest first:
@@ -195,11 +194,7 @@ class ClearanceModel:
                 body, gid, p_GP, n_W = body_B, pair.id_B, pair.p_BCb, -pair.nhat_BA_W
                 other, other_gid, p_GQ = body_A, pair.id_A, pair.p_ACa
             p_BP = inspector.GetPoseInFrame(gid).multiply(p_GP)
-            v_WO = np.zeros(3)
-            if other.index() in self._twists:
-                p_WQ = other.EvalPoseInWorld(self._plant_context).multiply(
-                    inspector.GetPoseInFrame(other_gid).multiply(p_GQ))
-                v_WO = self._point_velocity(other, p_WQ)
+            v_WO = self._point_velocity(other, p_GQ, inspector, other_gid)
             found.append((float(pair.distance), np.array(n_W), body, p_BP, v_WO))
         found.sort(key=lambda item: item[0])
         return found[: self.max_pairs]
