@@ -208,6 +208,7 @@ def test_cli_accepts_plant():
     parser = _make_parser()
     assert parser.parse_args(["run", "x.yaml", "--plant", "kinematic"]).plant == "kinematic"
     assert parser.parse_args(["bench", "--plant", "dynamic"]).plant == "dynamic"
+    assert parser.parse_args(["bench"]).plant == "kinematic"  # the fast arm, unless told
     assert parser.parse_args(["run", "x.yaml"]).plant is None
     with pytest.raises(UsageError, match="--plant"):
         parser.parse_args(["run", "x.yaml", "--plant", "rigid"])

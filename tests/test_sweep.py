@@ -3,6 +3,7 @@ aggregation."""
 
 import argparse
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import pytest
 
 from dct_drake import sweep
 from dct_drake.suite import SuiteError, load_suite
+from dct_drake.sweep.cli import trial_options
 from dct_drake.methods import METHODS
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -87,8 +89,12 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
         sweep.resolve_scenarios([(e.file, e.category) for e in load_suite(suite).scenarios],
                                 duration_s=1.0),
         methods, attempts=1, workers=2, out_dir=out, duration_s=1.0,
+        options=trial_options(_parse(argv)),
     )
     n = 2 * len(methods)
+    # The bench's default arm is the kinematic one: every record says so.
+    assert {json.loads(p.read_text())["options"]["plant"]
+            for p in (out / "trials").glob("*/*/*.json")} == {"kinematic"}
     assert (again.ran, again.skipped, again.total) == (0, n, n)
     assert _read_csv(out / "results.csv")[1] == rows
 
@@ -476,6 +482,8 @@ def test_records_of_older_metric_definitions_are_run_again(tmp_path):
 def test_plant_and_profile_flags_become_trial_options():
     from dct_drake.sweep.cli import trial_options
 
-    args = _parse(["--plant", "kinematic", "--profile", "learned_keypoints"])
-    assert trial_options(args) == {"plant": "kinematic", "profile": "learned_keypoints"}
-    assert trial_options(_parse([])) == {}
+    args = _parse(["--plant", "dynamic", "--profile", "learned_keypoints"])
+    assert trial_options(args) == {"plant": "dynamic", "profile": "learned_keypoints"}
+    # The bench runs the kinematic arm unless told otherwise; 'scenario' keeps each file's.
+    assert trial_options(_parse([])) == {"plant": "kinematic"}
+    assert trial_options(_parse(["--plant", "scenario"])) == {}

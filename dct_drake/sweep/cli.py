@@ -14,6 +14,9 @@ MAX_ATTEMPTS = 1000
 """Most attempts per scenario and method of one bench (20 x 7 x 1000 trials is days)."""
 MAX_WORKERS = 64
 
+SCENARIO_PLANT = "scenario"
+"""``--plant`` value that keeps each scenario's own ``robot.plant``."""
+
 
 def add_bench_arguments(parser):
     """Adds the ``dct-drake bench`` options to ``parser``."""
@@ -59,8 +62,9 @@ def add_bench_arguments(parser):
         help="override every scenario's duration_s (s), for quick runs",
     )
     parser.add_argument(
-        "--plant", choices=("dynamic", "kinematic"), default=None,
-        help="override every scenario's robot.plant (arm model; see dct_drake.work_cell)",
+        "--plant", choices=("kinematic", "dynamic", SCENARIO_PLANT), default="kinematic",
+        help="arm model of every trial (see dct_drake.work_cell): the fast kinematic one by "
+        f"default, or the dynamic one, or '{SCENARIO_PLANT}': each scenario's robot.plant",
     )
     parser.add_argument(
         "--profile", choices=("marker", "learned_keypoints"), default=None,
@@ -78,7 +82,7 @@ def trial_options(args):
     options = {}
     # ``--plant`` (the arm model) is defined by the run/bench front end when present.
     plant = getattr(args, "plant", None)
-    if plant is not None:
+    if plant not in (None, SCENARIO_PLANT):
         options["plant"] = plant
     profile = getattr(args, "profile", None)
     if profile is not None:
