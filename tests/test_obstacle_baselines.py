@@ -4,11 +4,17 @@ closed-loop trial each on the wall scene against the obstacle-blind predictive b
 import numpy as np
 import pytest
 
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 
 from dct_drake.diagram import build_tracking_diagram
 from dct_drake.methods import METHODS
-from dct_drake.methods.global_plan import _build_planning_model
+from dct_drake.methods.global_plan import (
+    REPLAN_ANGLE_RAD,
+    REPLAN_DISTANCE_M,
+    GlobalPlanner,
+    _boxes_moved,
+    _build_planning_model,
+)
 from dct_drake.methods.global_plan_opt import resample_path
 from dct_drake.methods.predictive_obstacle import (
     ClearanceModel,
@@ -179,3 +185,62 @@ def test_clearance_model_estimates_the_moving_box_velocity_from_its_poses():
     # A repeated time (two evaluations in one tick) keeps the estimate.
     model.set_moving_poses(pose_to_vector(RigidTransform(p_WE + [0.0, 0.0, -0.07])), 1.005)
     np.testing.assert_allclose(model.pairs(q)[0][4], [0.0, 0.2, 0.0], atol=1e-9)
+
+
+def test_global_planner_plans_against_the_moving_box_where_it_is_told():
+    """The planners are told where the moving boxes are (as dct and predictive-obstacle are):
+    the collision check follows the pose given, and the model is rebuilt only when it moves."""
+    scenario = _scenario("obstacle_moving_stop")
+    planner = GlobalPlanner(scenario)
+    assert planner.num_moving == 1
+    q = np.asarray(scenario.robot.initial_q)
+    plant = _build_planning_model(scenario).plant()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    X_WE = plant.GetFrameByName("grasp_frame").CalcPoseInWorld(context)
+    p_WE = X_WE.translation()
+    # The box on the grasp frame's start: the start configuration is in collision.
+    planner.set_moving_poses(pose_to_vector(RigidTransform(p_WE)))
+    planner._update_world()
+    assert not planner.config_free(q)
+    assert planner.rebuilds == 1
+    planner._update_world()  # the same poses again: no rebuild
+    assert planner.rebuilds == 1
+    # Far away: free; a plan to the grasp pose exists and is made against the new world.
+    planner.set_moving_poses(np.concatenate([[2.0, 2.0, 2.0], np.eye(3).ravel()]))
+    assert planner.plan(q, RigidTransform(X_WE.rotation(), p_WE + [0.0, 0.0, -0.05])) is not None
+    assert planner.rebuilds == 2
+    assert planner.config_free(q)
+    # A non-finite report is ignored: the last good poses stay.
+    planner.set_moving_poses(np.full(12, np.nan))
+    planner._update_world()
+    assert planner.rebuilds == 2 and planner.config_free(q)
+
+
+def test_a_box_that_moved_forces_a_replan():
+    planned = np.concatenate([[0.5, 0.0, 0.3], np.eye(3).ravel()])[None, :]
+    assert not _boxes_moved(planned, planned.copy())
+    assert not _boxes_moved(planned, None) and not _boxes_moved(None, planned)
+    moved = planned.copy()
+    moved[0, 1] += 0.9 * REPLAN_DISTANCE_M
+    assert not _boxes_moved(planned, moved)
+    moved[0, 1] += 0.2 * REPLAN_DISTANCE_M
+    assert _boxes_moved(planned, moved)
+    turned = planned.copy()
+    turned[0, 3:] = RotationMatrix.MakeZRotation(1.1 * REPLAN_ANGLE_RAD).matrix().ravel()
+    assert _boxes_moved(planned, turned)
+
+
+@pytest.mark.parametrize("method", ["global-plan", "global-plan-opt"])
+def test_planners_are_fed_the_moving_box_poses(method):
+    tracking = build_tracking_diagram(_scenario("obstacle_moving_slide"), method)
+    controller = tracking.controller
+    assert controller.HasInputPort("moving_obstacle_poses")
+    assert controller.GetInputPort("moving_obstacle_poses").size() == 12
+    context = tracking.diagram.CreateDefaultContext()
+    X = controller.GetInputPort("moving_obstacle_poses").Eval(
+        controller.GetMyContextFromRoot(context))
+    assert np.all(np.isfinite(X))
+    # Without moving obstacles there is no such port.
+    static = build_tracking_diagram(_scenario("translation"), method)
+    assert not static.controller.HasInputPort("moving_obstacle_poses")

@@ -44,6 +44,12 @@ the plan has finished, when the goal is off the measured grasp pose by more than
 tolerances (10 mm, APE 0.05 ~ 2 deg), so a target that came to rest is still reached. A
 replan stops the arm where it is commanded to be.
 
+Moving obstacles: the controller is told the boxes' poses every tick (as ``dct`` and
+``predictive-obstacle`` are); each plan is made against a snapshot, the boxes welded where
+they are (the planning model is rebuilt when they moved), and a box that moved more than
+``REPLAN_DISTANCE_M`` / ``REPLAN_ANGLE_RAD`` since the plan forces a replan. The planner does
+not predict their motion.
+
 The parameters above are fixed for every trial. The target box itself is not an obstacle of
 the planning model (the grasp pose is 10 cm above its centre).
 """
@@ -53,6 +59,7 @@ import time
 
 import numpy as np
 
+from pydrake.common.schema import Transform
 from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
@@ -62,6 +69,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from dct_drake import models, safety
 from dct_drake.methods.common import MAX_JOINT_ACCELERATION
+from dct_drake.obstacles import is_moving
 from dct_drake.systems.baselines import (
     GoalVelocityEstimator,
     pose_error_twist,
@@ -135,6 +143,19 @@ class GlobalPlanner:
     """
 
     def __init__(self, scenario):
+        self._scenario = scenario
+        self._moving = [i for i, o in enumerate(scenario.obstacles) if is_moving(o)]
+        # The moving boxes' poses the model was built with (None: as written), and the
+        # newest ones told (``set_moving_poses``); the model is rebuilt for a plan when the
+        # boxes have moved.
+        self._built_poses = None
+        self._told_poses = None
+        self.rebuilds = 0
+        self._build(scenario)
+        self.work = PlanningWork()
+
+    def _build(self, scenario):
+        """(Re)builds the planning model and the collision checker of ``scenario``."""
         self._model = _build_planning_model(scenario)
         self._plant = self._model.plant()
         self._context = self._model.CreateDefaultContext()
@@ -149,7 +170,33 @@ class GlobalPlanner:
             edge_step_size=EDGE_STEP_RAD,
             env_collision_padding=CLEARANCE_M,
         )
-        self.work = PlanningWork()
+
+    @property
+    def num_moving(self):
+        """How many of the scenario's obstacles move."""
+        return len(self._moving)
+
+    def set_moving_poses(self, X_WO):
+        """The moving boxes' current poses (12 numbers each, p then R row-major, in the
+        scenario's order: ``MovingObstacleSource``'s ``X_WO``); the next plan is made against
+        them (each box welded where it is: a snapshot, not a prediction). Non-finite rows are
+        ignored."""
+        rows = np.asarray(X_WO, dtype=float).reshape(self.num_moving, 12)
+        if np.all(np.isfinite(rows)):
+            self._told_poses = rows.copy()
+
+    def _update_world(self):
+        told = self._told_poses
+        if told is None or (self._built_poses is not None
+                            and np.array_equal(told, self._built_poses)):
+            return
+        obstacles = list(self._scenario.obstacles)
+        for i, row in zip(self._moving, told):
+            X_WO = RigidTransform(RotationMatrix(row[3:].reshape(3, 3)), row[:3])
+            obstacles[i] = replace(obstacles[i], pose=Transform(X_WO))
+        self._build(replace(self._scenario, obstacles=obstacles))
+        self._built_poses = told
+        self.rebuilds += 1
 
     def config_free(self, q):
         """True when ``q`` is collision-free with the environment padding."""
@@ -223,6 +270,7 @@ class GlobalPlanner:
         """Waypoints (m, 7) from q_start to a configuration at X_WGoal, or None. ``work``
         counts what it took."""
         self.work = PlanningWork()
+        self._update_world()
         q_start = np.asarray(q_start, dtype=float)
         q_goal = self.solve_ik(X_WGoal, q_start)
         if q_goal is None:
@@ -286,6 +334,20 @@ def _extrapolate(X, V, dt):
                           X.translation() + V[3:] * dt)
 
 
+def _boxes_moved(planned, now):
+    """Whether a moving box is more than ``REPLAN_DISTANCE_M`` / ``REPLAN_ANGLE_RAD`` away
+    from where the plan assumed it (rows of 12: p, then R row-major)."""
+    if planned is None or now is None or not np.all(np.isfinite(now)):
+        return False
+    for a, b in zip(planned, now):
+        if np.linalg.norm(a[:3] - b[:3]) > REPLAN_DISTANCE_M:
+            return True
+        R = a[3:].reshape(3, 3).T @ b[3:].reshape(3, 3)
+        if np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)) > REPLAN_ANGLE_RAD:
+            return True
+    return False
+
+
 def _deviation(X_a, X_b):
     e = pose_error_twist(X_a, X_b)
     return float(np.linalg.norm(e[3:])), float(np.linalg.norm(e[:3]))
@@ -329,6 +391,8 @@ class _PlanState:
     t_clock: float = 0.0
     rate: float = 1.0
     governed_ticks: int = 0
+    obstacle_poses: np.ndarray = None
+    """The moving boxes' poses the path was planned against (None: no moving boxes)."""
 
     def path_time(self, t):
         return self.clock_s + self.rate * max(t - max(self.t_clock, self.t_exec), 0.0)
@@ -361,11 +425,16 @@ class GlobalPlanController(LeafSystem):
         - X_WE
         - robot_state
         - velocity_scale (optional)
+        - moving_obstacle_poses (when the scenario has moving obstacles)
         output_ports:
         - desired_state
         - commanded_velocity
 
-    ``X_WE`` (measured grasp pose) is used only once a plan has finished, for the arrival
+    ``moving_obstacle_poses`` (12 numbers per moving box, ``MovingObstacleSource``'s
+    ``X_WO``; the information ``dct`` and ``predictive-obstacle`` get) places the boxes in
+    the planner's model before each plan, and a box that moved more than
+    ``REPLAN_DISTANCE_M`` or ``REPLAN_ANGLE_RAD`` since the path was planned forces a replan
+    (the plan assumed it where it was). ``X_WE`` (measured grasp pose) is used only once a plan has finished, for the arrival
     check; between replans the plan runs open loop. ``robot_state`` seeds the hold position
     at initialization and feeds the tracking governor; otherwise the controller plans from its
     own commanded configuration.
@@ -407,6 +476,11 @@ class GlobalPlanController(LeafSystem):
         self._measured = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
         self._state = self.DeclareVectorInputPort("robot_state", 2 * self._nq)
         self._scale = self.DeclareVectorInputPort("velocity_scale", 1)
+        self._obstacles = None
+        num_moving = getattr(planner, "num_moving", 0)  # a planner of a static world has none
+        if num_moving:
+            self._obstacles = self.DeclareVectorInputPort(
+                "moving_obstacle_poses", 12 * num_moving)
         self._plan_index = self.DeclareAbstractState(
             Value[object](Shared(_PlanState(q_hold=np.zeros(self._nq)))))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
@@ -430,6 +504,8 @@ class GlobalPlanController(LeafSystem):
             return False  # target lost: do not plan to a stale estimate
         if plan.path is None:
             return True
+        if _boxes_moved(plan.obstacle_poses, self._obstacle_poses(context)):
+            return True
         if plan.finished(t):
             distance, angle = _deviation(self._measured.Eval(context), X_WGoal)
             return distance > ARRIVAL_DISTANCE_M or angle > ARRIVAL_ANGLE_RAD
@@ -437,6 +513,12 @@ class GlobalPlanController(LeafSystem):
         expected = _extrapolate(plan.X_WGoal_planned, plan.V_WGoal_planned, elapsed)
         distance, angle = _deviation(expected, X_WGoal)
         return distance > REPLAN_DISTANCE_M or angle > REPLAN_ANGLE_RAD
+
+    def _obstacle_poses(self, context):
+        """The moving boxes' poses now ((n, 12)), or None (none, or not connected)."""
+        if self._obstacles is None or not self._obstacles.HasValue(context):
+            return None
+        return np.asarray(self._obstacles.Eval(context), dtype=float).reshape(-1, 12)
 
     def make_plan(self, q_start, X_WAim):
         """``(path, charged_s)``: a timed joint path from q_start to X_WAim (None when the
@@ -460,10 +542,14 @@ class GlobalPlanController(LeafSystem):
             V_WGoal = np.array(self._goal_velocity.Eval(context))
             horizon = min(plan.last_total_s, MAX_PREDICTION_S)
             X_WAim = _extrapolate(X_WGoal, V_WGoal, horizon)
+            obstacle_poses = self._obstacle_poses(context)
+            if obstacle_poses is not None:
+                self._planner.set_moving_poses(obstacle_poses)
             path, charged = self.make_plan(q_hold, X_WAim)
             if path is None:
                 self.failed_plans += 1
-                plan = replace(plan, q_hold=q_hold, t_exec=t + charged, path=None)
+                plan = replace(plan, q_hold=q_hold, t_exec=t + charged, path=None,
+                               obstacle_poses=obstacle_poses)
             else:
                 plan = _PlanState(
                     q_hold=q_hold, t_exec=t + charged, path=path, t_plan=t,
@@ -471,7 +557,7 @@ class GlobalPlanController(LeafSystem):
                     X_WGoal_planned=RigidTransform(X_WGoal), V_WGoal_planned=V_WGoal,
                     horizon_s=horizon,
                     last_total_s=charged + path.end_time(), t_clock=t + charged,
-                    governed_ticks=plan.governed_ticks,
+                    governed_ticks=plan.governed_ticks, obstacle_poses=obstacle_poses,
                 )
         state.get_mutable_abstract_state(self._plan_index).set_value(
             Shared(self._govern(context, plan, t)))
@@ -556,6 +642,9 @@ def make_plan_controller_diagram(inputs, *, name, controller_class, planner):
     builder.ExportInput(controller.GetInputPort("X_WE"), "X_WE")
     builder.ExportInput(controller.GetInputPort("robot_state"), "robot_state")
     builder.ExportInput(controller.GetInputPort("velocity_scale"), "velocity_scale")
+    if controller.HasInputPort("moving_obstacle_poses"):
+        builder.ExportInput(controller.GetInputPort("moving_obstacle_poses"),
+                            "moving_obstacle_poses")
     builder.ExportOutput(controller.GetOutputPort("desired_state"), "desired_state")
     builder.ExportOutput(controller.GetOutputPort("commanded_velocity"), "commanded_velocity")
     diagram = builder.Build()

@@ -108,6 +108,13 @@ class OptimizingPlanner(GlobalPlanner):
     def __init__(self, scenario):
         super().__init__(scenario)
         self.fallback_plans = 0
+        self._solver = SnoptSolver()
+        self._options = SolverOptions()
+        self._options.SetOption(SnoptSolver.id(), "Major iterations limit", MAJOR_ITERATIONS)
+        self.log = []
+
+    def _build(self, scenario):
+        super()._build(scenario)
         gen3 = self._plant.GetModelInstanceByName(models.GEN3_MODEL_NAME)
         self._accept_checker = SceneGraphCollisionChecker(
             model=_build_planning_model(scenario),
@@ -115,10 +122,6 @@ class OptimizingPlanner(GlobalPlanner):
             edge_step_size=EDGE_STEP_RAD,
             env_collision_padding=ACCEPT_PADDING_M,
         )
-        self._solver = SnoptSolver()
-        self._options = SolverOptions()
-        self._options.SetOption(SnoptSolver.id(), "Major iterations limit", MAJOR_ITERATIONS)
-        self.log = []
 
     def optimize(self, seed, max_joint_speed):
         """The optimized B-spline from seed[0] to seed[-1], or None; and the SNOPT function
