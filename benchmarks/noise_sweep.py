@@ -161,10 +161,10 @@ def main(argv=None):
     if any(r["profile"] != args.profile or r["plant"] != args.plant for r in rows):
         sys.exit(f"{path}: holds rows of another --profile or --plant; use another --out")
     done = {_key(r) for r in rows}
+    scenarios = {path: load_scenario(path) for path in paths}
     jobs = []
     for noise in args.noise:
-        for scenario_path in paths:
-            scenario = load_scenario(scenario_path)
+        for scenario_path, scenario in scenarios.items():
             for a in range(args.attempts):
                 for method in args.methods:
                     job = (args.profile, args.plant, str(scenario_path), method,
@@ -186,7 +186,7 @@ def main(argv=None):
             print(f"[{i + 1}/{len(jobs)}] {row['scenario']} {row['method']} {row['noise_px']:g} px:"
                   f" {'ok' if row['success'] else 'fail'}, PE {row['pe_mm']:.2f} mm",
                   file=sys.stderr, flush=True)
-    names = {load_scenario(p).name for p in paths}
+    names = {scenario.name for scenario in scenarios.values()}
     rows = [r for r in rows if r["scenario"] in names]
     print(f"{args.profile} profile, {args.plant} arm, {len(names)} scenario(s) x "
           f"{args.attempts} attempt(s)")

@@ -480,8 +480,6 @@ def test_records_of_older_metric_definitions_are_run_again(tmp_path):
 
 
 def test_plant_and_profile_flags_become_trial_options():
-    from dct_drake.sweep.cli import trial_options
-
     args = _parse(["--plant", "dynamic", "--profile", "learned_keypoints"])
     assert trial_options(args) == {"plant": "dynamic", "profile": "learned_keypoints"}
     # The bench runs the kinematic arm unless told otherwise; 'scenario' keeps each file's.

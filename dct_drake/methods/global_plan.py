@@ -70,6 +70,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from dct_drake import models, safety
 from dct_drake.methods.common import MAX_JOINT_ACCELERATION
 from dct_drake.obstacles import is_moving
+from dct_drake.systems.sensing import vector_to_pose
 from dct_drake.systems.baselines import (
     GoalVelocityEstimator,
     pose_error_twist,
@@ -192,8 +193,7 @@ class GlobalPlanner:
             return
         obstacles = list(self._scenario.obstacles)
         for i, row in zip(self._moving, told):
-            X_WO = RigidTransform(RotationMatrix(row[3:].reshape(3, 3)), row[:3])
-            obstacles[i] = replace(obstacles[i], pose=Transform(X_WO))
+            obstacles[i] = replace(obstacles[i], pose=Transform(vector_to_pose(row)))
         self._build(replace(self._scenario, obstacles=obstacles))
         self._built_poses = told
         self.rebuilds += 1
@@ -340,10 +340,8 @@ def _boxes_moved(planned, now):
     if planned is None or now is None or not np.all(np.isfinite(now)):
         return False
     for a, b in zip(planned, now):
-        if np.linalg.norm(a[:3] - b[:3]) > REPLAN_DISTANCE_M:
-            return True
-        R = a[3:].reshape(3, 3).T @ b[3:].reshape(3, 3)
-        if np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)) > REPLAN_ANGLE_RAD:
+        distance, angle = _deviation(vector_to_pose(a), vector_to_pose(b))
+        if distance > REPLAN_DISTANCE_M or angle > REPLAN_ANGLE_RAD:
             return True
     return False
 
@@ -434,8 +432,8 @@ class GlobalPlanController(LeafSystem):
     ``X_WO``; the information ``dct`` and ``predictive-obstacle`` get) places the boxes in
     the planner's model before each plan, and a box that moved more than
     ``REPLAN_DISTANCE_M`` or ``REPLAN_ANGLE_RAD`` since the path was planned forces a replan
-    (the plan assumed it where it was). ``X_WE`` (measured grasp pose) is used only once a plan has finished, for the arrival
-    check; between replans the plan runs open loop. ``robot_state`` seeds the hold position
+    (the plan assumed it where it was). ``X_WE`` (measured grasp pose) is used only once a
+    plan has finished, for the arrival check; between replans the plan runs open loop. ``robot_state`` seeds the hold position
     at initialization and feeds the tracking governor; otherwise the controller plans from its
     own commanded configuration.
     When connected, ``velocity_scale`` < 1 (the perception side has lost the target) suspends

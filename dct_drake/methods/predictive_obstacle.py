@@ -31,13 +31,13 @@ between the gripper and the goal is a local minimum it can slide along but not p
 
 import numpy as np
 
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from dct_drake import models
 from dct_drake.methods.predictive import make_horizon_qp, make_predictive_diagram
 from dct_drake.obstacles import is_moving
 from dct_drake.systems.baselines import HorizonQp, PredictiveController, pose_error_twist
+from dct_drake.systems.sensing import vector_to_pose
 
 INFLUENCE_M = 0.10
 SAFETY_M = 0.015
@@ -151,7 +151,7 @@ class ClearanceModel:
         for body, row in zip(self._moving, rows):
             if not np.all(np.isfinite(row)):
                 continue
-            X = RigidTransform(RotationMatrix(row[3:].reshape(3, 3)), row[:3])
+            X = vector_to_pose(row)
             previous = self._last_poses.get(body.index())
             if t is not None and (previous is None or t > previous[0] + 1e-9):
                 if previous is not None:

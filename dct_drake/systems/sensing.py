@@ -4,13 +4,19 @@ import numpy as np
 
 from pydrake.common.value import Value
 from pydrake.geometry import QueryObject
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
 
 def pose_to_vector(X):
     """Flattens a pose into 12 numbers: p (3), then R row-major (9)."""
     return np.concatenate([X.translation(), X.rotation().matrix().ravel()])
+
+
+def vector_to_pose(row):
+    """The pose of 12 numbers in ``pose_to_vector``'s layout."""
+    row = np.asarray(row, dtype=float)
+    return RigidTransform(RotationMatrix(row[3:].reshape(3, 3)), row[:3])
 
 
 def vector_to_poses(rows):
