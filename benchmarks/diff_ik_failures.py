@@ -16,9 +16,9 @@ angle over the ticks that solved.
         [--seed N] [--max-lines 30]
 """
 
-import argparse
-
 import numpy as np
+
+from one_trial import run_trial, trial_parser
 
 
 def _angle_deg(a, b):
@@ -51,16 +51,9 @@ def window_needed(J, V_WE, v_prev, v_lo, v_hi):
 
 def main():
     from dct_drake import safety
-    from dct_drake.models import scenarios_dir
-    from dct_drake.scenario import load_scenario
     from dct_drake.systems import diff_ik
-    from dct_drake.trial import simulate_trial
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario")
-    parser.add_argument("method")
-    parser.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic")
-    parser.add_argument("--seed", type=int, default=None)
+    parser = trial_parser(__doc__)
     parser.add_argument("--max-lines", type=int, default=30)
     args = parser.parse_args()
 
@@ -79,8 +72,7 @@ def main():
         return v
 
     diff_ik.DifferentialIkCommander._solve = recording_solve
-    scenario = load_scenario(scenarios_dir() / f"{args.scenario}.yaml")
-    result = simulate_trial(scenario, args.method, seed=args.seed, plant=args.plant)
+    _, result = run_trial(args)
     failures = [(i, call) for i, call in enumerate(calls) if call[2]]
     print(f"{args.scenario} {args.method} ({args.plant} arm): Dur. "
           f"{result.metrics.duration_s:.2f} s; {len(failures)} solver failures in "

@@ -6,27 +6,19 @@ trial's outcome and the safety layer's ticks per reason.
         [--seed N] [--step 1.0]
 """
 
-import argparse
-
 import numpy as np
+
+from one_trial import run_trial, trial_parser
 
 
 def main():
     from dct_drake.metrics import ape
-    from dct_drake.models import scenarios_dir
-    from dct_drake.scenario import load_scenario
-    from dct_drake.trial import simulate_trial
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario")
-    parser.add_argument("method")
-    parser.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic")
-    parser.add_argument("--seed", type=int, default=None)
+    parser = trial_parser(__doc__)
     parser.add_argument("--step", type=float, default=1.0)
     args = parser.parse_args()
 
-    scenario = load_scenario(scenarios_dir() / f"{args.scenario}.yaml")
-    result = simulate_trial(scenario, args.method, seed=args.seed, plant=args.plant)
+    scenario, result = run_trial(args)
     log, m = result.log, result.metrics
     pe_mm = 1e3 * np.linalg.norm(log.p_WGoal - log.p_WG, axis=1)
     control = result.series.get("control_point")
