@@ -1,5 +1,6 @@
 """The command line the single-trial diagnostics share (``diff_ik_failures.py``,
-``trial_timeline.py``): a scenario name, a method, the arm model and a seed."""
+``trial_timeline.py``): a scenario name, a method, the arm model, a seed and
+the detector profile."""
 
 import argparse
 
@@ -11,6 +12,8 @@ def trial_parser(doc):
     parser.add_argument("method")
     parser.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic")
     parser.add_argument("--seed", type=int, default=None, help="default: the scenario's")
+    parser.add_argument("--profile", choices=("marker", "learned_keypoints"), default=None,
+                        help="the detector error model; default: the scenario's")
     return parser
 
 
@@ -21,4 +24,5 @@ def run_trial(args):
     from dct_drake.trial import simulate_trial
 
     scenario = load_scenario(scenarios_dir() / f"{args.scenario}.yaml")
-    return scenario, simulate_trial(scenario, args.method, seed=args.seed, plant=args.plant)
+    return scenario, simulate_trial(scenario, args.method, seed=args.seed, plant=args.plant,
+                                     profile=args.profile)

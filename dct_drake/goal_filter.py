@@ -435,7 +435,8 @@ class GoalFilter:
     below ``nis_threshold`` and the steady model has seen ``min_steady_frames`` frames its
     estimate is the output, otherwise the agile one's, and the steady model is restarted
     from the agile one whenever its average goes over the threshold or the two models'
-    estimates disagree (``disagreement_sigma``). The steady model uses
+    estimates disagree (``disagreement_sigma``) on ``disagreement_frames`` frames in a row.
+    The steady model uses
     the agile one's estimate of the measurement variance. It is a two-model switch in the
     spirit of an IMM, without its probabilistic mixing.
 
@@ -451,13 +452,21 @@ class GoalFilter:
     ``disagreement_scale_frames``, never below 1), and the agile model's outlier frames are
     left out of the steady average. ``maneuver_agreement``: the agile model's maneuvers need
     two gated frames that agree (``GoalFilterParams.maneuver_agreement``).
+
+    ``disagreement_frames``: one heavy-tailed frame (a PnP pose off by a few outlier
+    keypoints, inside the gate) pulls the agile model away for a frame or two, while a motion
+    keeps it away. Measured on background_distractors with learned keypoints (7 seeds,
+    replayed offline): with a restart on every disagreeing frame the steady model was in use
+    in 0-62 % of the last 8 s at rest (19-27 restarts); with 5 frames in a row the estimate's
+    mean error there fell from 4.1 to 2.2 mm and from 0.035 to 0.020 APE.
     """
 
     def __init__(self, *, agile=None, steady=None, nis_threshold=1.5, nis_frames=10,
                  min_steady_frames=30, disagreement_sigma=3.0, correlated_noise=False,
                  correlation=None, correlated_disagreement_sigma=4.0,
                  correlated_nis_threshold=2.5, correlation_ramp=(0.1, 0.25),
-                 disagreement_scale_frames=100, maneuver_agreement=False):
+                 disagreement_scale_frames=100, maneuver_agreement=False,
+                 disagreement_frames=1):
         agile = GoalFilterParams() if agile is None else agile
         if maneuver_agreement:
             agile = dataclasses.replace(agile, maneuver_agreement=True)
@@ -479,6 +488,10 @@ class GoalFilter:
                              f"got {correlation_ramp!r}")
         self.correlation_ramp = (lo, hi)
         self.disagreement_scale_weight = 1.0 / max(1.0, float(disagreement_scale_frames))
+        if int(disagreement_frames) != disagreement_frames or disagreement_frames < 1:
+            raise ValueError(f"GoalFilter: disagreement_frames must be an integer >= 1, "
+                             f"got {disagreement_frames!r}")
+        self.disagreement_frames = int(disagreement_frames)
         self.correlation = (correlation if correlation is not None
                             else NoiseCorrelationEstimator())
         self.reset()
@@ -492,6 +505,7 @@ class GoalFilter:
         self._disagreement_scale = np.ones(6)
         self._nis = 0.0
         self._steady_frames = 0
+        self._disagreeing = 0
         self.num_restarts = 0
 
     @property
@@ -552,10 +566,14 @@ class GoalFilter:
         self._nis += (self._nis_weight / float(np.mean(self._inflation))
                       * (self.steady.last_nis - self._nis))
         self._steady_frames += 1
-        if self._nis > self._nis_threshold() or self._disagree(t):
+        nis_over = self._nis > self._nis_threshold()
+        if not nis_over:
+            self._disagreeing = self._disagreeing + 1 if self._disagree(t) else 0
+        if nis_over or self._disagreeing >= self.disagreement_frames:
             self.steady.copy_from(self.agile)
             self._nis = 0.0
             self._steady_frames = 0
+            self._disagreeing = 0
             self.num_restarts += 1
 
     def _disagree(self, t):

@@ -251,6 +251,11 @@ class DctTrackerConfig:
     """The goal filter takes two gated frames in a row for a maneuver (a step) only when
     they agree with each other; two disagreeing ones are outliers (a detector's bad frames).
     False: any two in a row (method ``dct-any-maneuver``)."""
+    disagreement_frames: int = 5
+    """The goal filter restarts its at-rest model when the two models disagree on this many
+    frames in a row (``GoalFilter``): a heavy-tailed frame pulls the agile model away for a
+    frame or two, a motion keeps it away. 1: on every disagreeing frame (method
+    ``dct-restart-each-frame``)."""
     feedforward: bool = True
     """Command the control point's own velocity plus ``feedback_gain`` times the remaining
     error; False: the paper's law (the step to the control point in one tick)."""
@@ -1091,6 +1096,9 @@ SCENARIO_RANGES = [
           why="lag beyond which the time scaling only slows down"),
     Bound("dct_tracker.rotation_weight", 0.0, 10.0, "m/rad",
           why="0: the paper's position-only distance in the rule"),
+    Bound("dct_tracker.disagreement_frames", 1, 300, integer=True,
+          why="frames in a row of the goal filter's two models disagreeing; 300 is 10 s "
+              "at 30 Hz"),
     Rule("perception", _check_frames_arrive,
          "camera mode: latency_s < duration_s and at least 1 expected frame "
          "((1 - dropout_rate) frame_rate_hz (duration_s - latency_s) >= 1)",

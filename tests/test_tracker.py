@@ -79,10 +79,13 @@ def test_filter_averages_noise_of_a_static_goal():
     assert np.mean(filtered) < 0.4 * np.mean(raw)
 
 
-@pytest.mark.parametrize("correlated_noise, maneuver_agreement",
-                         [(False, False), (True, False), (True, True)])
-def test_filter_follows_a_step_within_a_few_frames(correlated_noise, maneuver_agreement):
-    f = GoalFilter(correlated_noise=correlated_noise, maneuver_agreement=maneuver_agreement)
+@pytest.mark.parametrize("correlated_noise, maneuver_agreement, disagreement_frames",
+                         [(False, False, 1), (True, False, 1), (True, True, 1),
+                          (True, True, 5)])
+def test_filter_follows_a_step_within_a_few_frames(correlated_noise, maneuver_agreement,
+                                                   disagreement_frames):
+    f = GoalFilter(correlated_noise=correlated_noise, maneuver_agreement=maneuver_agreement,
+                   disagreement_frames=disagreement_frames)
     X0 = RigidTransform([0.6, 0.0, 0.1])
     X1 = RigidTransform([0.6, -0.03, 0.1])
     for k in range(60):
@@ -122,6 +125,49 @@ def test_pairs_of_disagreeing_outliers_are_not_a_maneuver(maneuver_agreement):
         assert f.agile.num_maneuvers <= 2
     else:
         assert worst > 1e-2
+
+
+def _heavy_tailed_errors(disagreement_frames, seed):
+    """Mean orientation (rad) and position (m) errors over 3-10 s of the filtered goal of a
+    static goal seen at 30 Hz with AR(1) noise (rho 0.5, 10 mrad, 2 mm), one frame in five
+    with four times that noise on top (a PnP pose pulled by outlier keypoints, mostly inside
+    the gate)."""
+    rng = np.random.default_rng(seed)
+    X = RigidTransform(RollPitchYaw(np.pi, 0, 0.4), [0.6, 0.05, 0.13])
+    f = GoalFilter(correlated_noise=True, maneuver_agreement=True,
+                   disagreement_frames=disagreement_frames)
+    e_rot, e_pos = _ar1(rng, 300, 0.5, 0.01), _ar1(rng, 300, 0.5, 0.002)
+    errors = []
+    for k in range(300):
+        dr, dp = e_rot[k], e_pos[k]
+        if rng.random() < 0.2:
+            dr, dp = dr + rng.normal(0, 0.04, 3), dp + rng.normal(0, 0.008, 3)
+        f.update(k / 30, RigidTransform(RotationMatrix(rotation_from_vector(dr)
+                                                       @ X.rotation().matrix()),
+                                        X.translation() + dp))
+        if k / 30 > 3:
+            X_f = f.predict(k / 30).X
+            errors.append([
+                X.rotation().inverse().multiply(X_f.rotation()).ToAngleAxis().angle(),
+                np.linalg.norm(X_f.translation() - X.translation())])
+    return np.mean(errors, axis=0)
+
+
+def test_heavy_tailed_frames_do_not_restart_the_at_rest_average():
+    # Restarting the at-rest model on every frame on which the two models disagree, the
+    # heavy-tailed frames keep restarting it; requiring 5 frames in a row, the mean errors
+    # over 8 seeds fall to 0.65 (orientation) and 0.77 (position) of that (measured 4.6
+    # against 7.1 mrad, 1.04 against 1.35 mm).
+    each = np.mean([_heavy_tailed_errors(1, seed) for seed in range(8)], axis=0)
+    persistent = np.mean([_heavy_tailed_errors(5, seed) for seed in range(8)], axis=0)
+    ratio = persistent / each
+    assert ratio[0] < 0.75 and ratio[1] < 0.85, ratio
+
+
+def test_goal_filter_rejects_a_bad_disagreement_frames():
+    for bad in (0, 2.5):
+        with pytest.raises(ValueError, match="disagreement_frames"):
+            GoalFilter(disagreement_frames=bad)
 
 
 def _ar1(rng, n, rho, sigma, dim=3):

@@ -46,6 +46,7 @@ METHODS = {
     "dct-no-filter": _dct.make_dct_no_filter_controller,
     "dct-white-noise-filter": _dct.make_dct_white_noise_filter_controller,
     "dct-any-maneuver": _dct.make_dct_any_maneuver_controller,
+    "dct-restart-each-frame": _dct.make_dct_restart_each_frame_controller,
     "dct-no-feedforward": _dct.make_dct_no_feedforward_controller,
     "dct-fixed-eta": _dct.make_dct_fixed_eta_controller,
     "dct-se3-rule": _dct.make_dct_se3_rule_controller,

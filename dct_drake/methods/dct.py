@@ -11,7 +11,8 @@ Two generations:
   chosen per tick for the joint speed cap, the control point's velocity as a feed-forward
   with a finite feedback gain, and optionally the weighted SE(3) rule.
   ``dct-no-filter``, ``dct-no-feedforward`` and ``dct-fixed-eta`` switch one of them off
-  each; ``dct-se3-rule`` turns the weighted SE(3) rule on (the default keeps the paper's
+  each (``dct-white-noise-filter``, ``dct-any-maneuver`` and ``dct-restart-each-frame`` one
+  part of the filter's noise model); ``dct-se3-rule`` turns the weighted SE(3) rule on (the default keeps the paper's
   position rule, which measured better).
 """
 
@@ -174,7 +175,8 @@ def _make_tracker(inputs, *, law="pose", **overrides):
                 period_s=period, capture_time=goal_capture_time(scenario),
                 make_filter=functools.partial(
                     GoalFilter, correlated_noise=config.correlated_noise,
-                    maneuver_agreement=config.maneuver_agreement),
+                    maneuver_agreement=config.maneuver_agreement,
+                    disagreement_frames=config.disagreement_frames),
             ),
         )
         builder.Connect(goal.GetOutputPort("X_WGoal_filtered"), tracker.GetInputPort("X_WGoal"))
@@ -261,6 +263,12 @@ def make_dct_any_maneuver_controller(inputs):
     """Ablation: ``dct`` with the goal filter taking any two gated frames in a row for a
     maneuver."""
     return _make_tracker(inputs, maneuver_agreement=False)
+
+
+def make_dct_restart_each_frame_controller(inputs):
+    """Ablation: ``dct`` with the goal filter restarting its at-rest model on every frame
+    on which its two models disagree."""
+    return _make_tracker(inputs, disagreement_frames=1)
 
 
 def make_dct_no_feedforward_controller(inputs):

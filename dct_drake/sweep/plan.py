@@ -26,6 +26,7 @@ METHOD_CATEGORIES = {
     "dct-se3-rule": "ablation",
     "dct-white-noise-filter": "ablation",
     "dct-any-maneuver": "ablation",
+    "dct-restart-each-frame": "ablation",
     "dct-no-coupling": "ablation",
     "ibvs": "feature-guided servoing",
     "pbvs": "pose servoing",
