@@ -48,9 +48,15 @@ rejoins the nominal point, which has kept advancing; the rule never stalls on a 
 The time scaling, which slows down while the gripper lags its control point, is given the
 measured pose minus ``delta`` (``X_WE_nominal``), so a deliberate detour is not read as lag
 (read as lag, it crawled at the slowest eta behind a box that stopped in the way).
-Left out: the gripper's orientation (only its position is coupled) and an obstacle resting in
-front of the goal (a potential field's local minimum: the point stops at the equilibrium of
-the spring and the push).
+
+**A box come to rest in the way** is the potential field's local minimum: the point stops at
+the equilibrium of the spring and the push, at the box's face. While such a box lies across
+the straight way from the gripper to the coupled point, the commanded point is replaced by a
+via point over the box (``resting_detour``: climb, then cross; ``ObstacleCouplingSystem``).
+The rule's nominal point is not changed by it either; it keeps advancing (slowly: the time
+scaling reads the detour as lag) and is commanded again once the way to it is clear.
+Left out: the gripper's orientation (only its position is coupled), and static obstacles
+(they are left to the demonstration's shape).
 """
 
 import dataclasses as dc
@@ -84,6 +90,14 @@ class CouplingParams:
     """Cap on the norm of the summed coupling acceleration (m/s^2)."""
     max_offset_m: float = 0.15
     """Cap on the norm of the offset delta (m)."""
+    detour: bool = True
+    """Go over a box resting across the way to the commanded point (``resting_detour``)."""
+    detour_margin_m: float = 0.04
+    """Clearance (m) of the grasp frame the detour keeps from a resting box's faces (the via
+    point aims 20 % beyond it). 6 cm held the arm near a singularity over the box
+    (obstacle_moving_stop, attempt 2); 4 cm passed 19 mm clear of it."""
+    rest_speed_m_s: float = 0.01
+    """A box whose witness point moves slower than this (m/s) is at rest."""
 
 
 def steering_acceleration(v_rel, to_obstacle, distance, params):
@@ -181,6 +195,60 @@ def push_direction(pair, params):
     blended = (1.0 - w) * n + w * e
     norm = np.linalg.norm(blended)
     return n if norm < 1e-9 else blended / norm
+
+
+def _segment_hits_box(a, b, h):
+    """Whether the segment a-b (box frame) meets the axis-aligned box |x_i| <= h_i (slabs)."""
+    t0, t1 = 0.0, 1.0
+    d = b - a
+    for i in range(3):
+        if abs(d[i]) < 1e-12:
+            if abs(a[i]) > h[i]:
+                return False
+            continue
+        lo, hi = sorted(((-h[i] - a[i]) / d[i], (h[i] - a[i]) / d[i]))
+        t0, t1 = max(t0, lo), min(t1, hi)
+        if t0 > t1:
+            return False
+    return True
+
+
+def resting_detour(p_WG, p_WCommand, X_WO, half_size, margin, up_W=(0.0, 0.0, 1.0)):
+    """A via point (world, (3,)) over a resting box (pose ``X_WO`` as 3x4, ``half_size``)
+    that lies across the straight way from the gripper ``p_WG`` to the commanded point
+    ``p_WCommand``, or None when the way is clear (by ``margin``, m) or the box is not below
+    the gripper's way over it.
+
+    The potential field holds a point against a box resting in its way (the equilibrium of
+    its push and the spring: a local minimum). The detour climbs and then crosses: while
+    the gripper is below the box's upper face plus ``margin`` the via point is straight above
+    it at that height; once there, it is the point at that height over the box nearest the
+    commanded point. Over, not under or beside: the arm hangs above the gripper, so a way
+    under the box drags the wrist through it, and the wrist camera looks down at a target
+    beyond the box (beside it, the target left the view in the earlier measurements)."""
+    R, c = X_WO[:, :3], X_WO[:, 3]
+    g = R.T @ (np.asarray(p_WG, dtype=float) - c)
+    e = R.T @ (np.asarray(p_WCommand, dtype=float) - c)
+    h = np.asarray(half_size, dtype=float) + margin
+    if not _segment_hits_box(g, e, h):
+        return None
+    up = R.T @ np.asarray(up_W, dtype=float)
+    i = int(np.argmax(np.abs(up)))
+    s = 1.0 if up[i] > 0 else -1.0
+    across = [j for j in range(3) if j != i]
+    if s * g[i] < -h[i] + margin:
+        return None  # the gripper is under the box: climbing would cross it
+    # The via point aims a little beyond the tested margin, so that reaching it clears the
+    # test (hysteresis).
+    h_via = h + 0.2 * margin
+    if s * g[i] < h[i]:
+        if all(abs(g[j]) <= half_size[j] for j in across):
+            return None  # over the box's footprint and below its top: inside it
+        via = g.copy()
+    else:
+        via = np.clip(e, -h_via, h_via)
+    via[i] = s * h_via[i]
+    return c + R @ via
 
 
 def coupling_acceleration(pairs, v_point, params):

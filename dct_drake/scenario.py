@@ -286,6 +286,10 @@ class DctTrackerConfig:
     """Add the obstacle coupling term (``dct_drake.obstacle_coupling``) to the control point
     for the scenario's moving obstacles; False (method ``dct-no-coupling``): none. Static
     obstacles are left to the demonstration's shape, as before."""
+    resting_detour: bool = True
+    """With the coupling: go over a moving obstacle that has come to rest across the way
+    (``obstacle_coupling.resting_detour``); False (method ``dct-no-detour``): the potential
+    field alone, which holds the gripper at the box's face."""
 
 PLANT_MODES = ("dynamic", "kinematic")
 

@@ -11,6 +11,7 @@ from dct_drake.obstacle_coupling import (
     ObstaclePair,
     coupling_acceleration,
     potential_acceleration,
+    resting_detour,
     steering_acceleration,
 )
 from dct_drake.obstacles import moving_obstacle_motions, obstacle_motion, point_velocity
@@ -140,3 +141,39 @@ def test_a_box_moving_at_the_point_pushes_it_out_of_its_path_not_ahead_of_it():
     # The closing gap is met at its predicted distance: 3.5 cm - 0.4 m/s * 0.2 s < 0.5 cm.
     a = coupling_acceleration([pair], np.zeros(3), dc.replace(P, gamma=0.0))
     assert a == pytest.approx(P.max_acceleration * np.array([-1, 0, 0]))
+
+
+def _box(yaw=0.0, centre=(0.48, 0.0, 0.31)):
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return np.column_stack([R, centre]), np.full(3, 0.04)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.3])
+def test_resting_detour_climbs_then_crosses_a_box_in_the_way(yaw):
+    # obstacle_moving_stop's box (8 cm at (0.48, 0, 0.31)) between the gripper at its front
+    # face and a commanded point beyond it and below.
+    X_WO, half = _box(yaw)
+    margin = 0.04
+    top = 0.31 + 0.04 + 1.2 * margin
+    command = np.array([0.62, 0.0, 0.20])
+    # Below the top: straight up from where the gripper is.
+    p_WG = np.array([0.42, -0.01, 0.31])
+    via = resting_detour(p_WG, command, X_WO, half, margin)
+    np.testing.assert_allclose(via, [0.42, -0.01, top], atol=1e-12)
+    # Up there: over the box, at that height, to its far side nearest the command.
+    via = resting_detour(np.array([0.42, -0.01, top]), command, X_WO, half, margin)
+    assert via[2] == pytest.approx(top)
+    R, c = X_WO[:, :3], X_WO[:, 3]
+    far = R.T @ (via - c)
+    assert far[0] == pytest.approx(0.04 + 1.2 * margin)  # beyond the far face
+    # From the via point the straight way to the command clears the box by the margin.
+    assert resting_detour(via, command, X_WO, half, margin) is None
+
+
+def test_resting_detour_leaves_a_clear_way_and_a_gripper_under_the_box_alone():
+    X_WO, half = _box()
+    # Passing beside the box by more than the margin: no detour.
+    assert resting_detour([0.40, 0.10, 0.31], [0.60, 0.10, 0.20], X_WO, half, 0.04) is None
+    # Under the box (its bottom at 0.27): climbing would cross it.
+    assert resting_detour([0.48, 0.0, 0.18], [0.60, 0.0, 0.30], X_WO, half, 0.04) is None

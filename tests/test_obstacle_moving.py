@@ -79,3 +79,23 @@ def test_the_coupling_term_keeps_dct_off_the_sliding_box(method, collides):
         # The offset acted (cm) and the rule's control point was left alone: its index
         # never decreased while the box pushed.
         assert np.abs(coupling[:, :3]).max() > 0.01
+
+
+@pytest.mark.parametrize("method", ["dct", "dct-no-detour"])
+def test_dct_goes_over_a_box_come_to_rest_in_its_way(method):
+    """obstacle_moving_stop, attempt 2: the box slides in and stops on the approach at 1 s.
+    The potential field alone holds the gripper at the box's face to the end (measured: 292
+    mm off the goal, 5 mm from the box); the detour climbs over it and the trial settles
+    (measured PE 0.4 mm, 19 mm from the box at the closest)."""
+    scenario = load_scenario(scenarios_dir() / "obstacle_moving_stop.yaml")
+    result = simulate_trial(scenario, method, seed=scenario.seed + 2, plant="kinematic")
+    m = result.metrics
+    detour_ticks = int(np.sum(result.series["obstacle_coupling"][:, 10] > 0.5))
+    assert not m.environment_collision
+    if method == "dct":
+        assert m.success and m.position_error_mm < 2.0
+        assert m.min_obstacle_distance_m > 0.01
+        assert detour_ticks > 10
+    else:
+        assert not m.settled and m.position_error_mm > 200.0
+        assert detour_ticks == 0

@@ -51,6 +51,7 @@ METHODS = {
     "dct-fixed-eta": _dct.make_dct_fixed_eta_controller,
     "dct-se3-rule": _dct.make_dct_se3_rule_controller,
     "dct-no-coupling": _dct.make_dct_no_coupling_controller,
+    "dct-no-detour": _dct.make_dct_no_detour_controller,
     "pbvs": _pbvs.make_pbvs_controller,
     "pbvs-ff": _pbvs.make_pbvs_ff_controller,
     "ibvs": _ibvs.make_ibvs_controller,

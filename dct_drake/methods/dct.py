@@ -218,7 +218,8 @@ def _make_tracker(inputs, *, law="pose", **overrides):
 
         builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
         next_pose, next_twist = add_obstacle_coupling(
-            builder, scenario, next_pose, next_twist, tracker.GetInputPort("X_WE"))
+            builder, scenario, next_pose, next_twist, tracker.GetInputPort("X_WE"),
+            detour=config.resting_detour)
     if gain is not None:
         builder.Connect(next_twist, law.GetInputPort("V_WE_feedforward"))
     diff_ik = add_diff_ik(builder, inputs)
@@ -284,6 +285,11 @@ def make_dct_fixed_eta_controller(inputs):
 def make_dct_no_coupling_controller(inputs):
     """Ablation: ``dct`` without the obstacle coupling term."""
     return _make_tracker(inputs, obstacle_coupling=False)
+
+
+def make_dct_no_detour_controller(inputs):
+    """Ablation: ``dct`` without the detour over a moving obstacle come to rest."""
+    return _make_tracker(inputs, resting_detour=False)
 
 
 SE3_RULE_WEIGHT = 0.1

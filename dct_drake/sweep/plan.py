@@ -28,6 +28,7 @@ METHOD_CATEGORIES = {
     "dct-any-maneuver": "ablation",
     "dct-restart-each-frame": "ablation",
     "dct-no-coupling": "ablation",
+    "dct-no-detour": "ablation",
     "ibvs": "feature-guided servoing",
     "pbvs": "pose servoing",
     "pbvs-ff": "pose servoing",

@@ -22,6 +22,7 @@ from dct_drake.obstacle_coupling import (
     CouplingParams,
     ObstaclePair,
     coupling_acceleration,
+    resting_detour,
 )
 
 MOVING_OBSTACLE_RGBA = (0.25, 0.45, 0.85, 0.7)
@@ -227,7 +228,9 @@ class ObstacleCouplingSystem(LeafSystem):
     the point moving at ``V_WNext``'s linear part plus the offset's rate) drives the offset
     ``CouplingOffset`` (the primitive's k, c, m). The outputs are the control point moved by
     the offset (position only) and its twist plus the offset's rate; ``coupling`` is
-    ``[delta (3), delta' (3), |C|]`` (m, m/s, m/s^2). An unconnected report: no coupling.
+    ``[delta (3), delta' (3), |C|, via point (3), detour]`` (m, m/s, m/s^2, m, 0/1). While a
+    box at rest lies across the straight way to the coupled point, the output is instead
+    the via point over it (``resting_detour``), with no feed-forward. An unconnected report: no coupling.
     With ``X_WGoal`` connected, the coupling term fades linearly to zero as the nominal
     control point comes within ``goal_fade_m`` of the goal: a potential field's push on a
     resting obstacle would otherwise hold the gripper off a goal beside it.
@@ -247,7 +250,7 @@ class ObstacleCouplingSystem(LeafSystem):
         self._report_port = self.DeclareAbstractInputPort("obstacle_report", Value[object](None))
         self._measured_port = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
         self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
-        self._state_index = self.DeclareDiscreteState(7)
+        self._state_index = self.DeclareDiscreteState(11)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         state = self.discrete_state_ticket(self._state_index)
         # Each output reads only its own input (no feedthrough from the others: the tracker
@@ -277,13 +280,34 @@ class ObstacleCouplingSystem(LeafSystem):
         offset = CouplingOffset(k=self._k, c=self._c, m=self._m, params=self._params,
                                 delta=x[:3].copy(), delta_dot=x[3:6].copy())
         delta, delta_dot = offset.step(C, self._period)
-        discrete_state.set_value(
-            self._state_index, np.concatenate([delta, delta_dot, [np.linalg.norm(C)]]))
+        via = self._detour(context, pairs, delta) if self._params.detour else None
+        discrete_state.set_value(self._state_index, np.concatenate([
+            delta, delta_dot, [np.linalg.norm(C)],
+            np.full(3, np.nan) if via is None else via, [via is not None]]))
+
+    def _detour(self, context, pairs, delta):
+        """The via point over a box resting across the way to the coupled point, or None."""
+        p_WG = self._measured_port.Eval(context).translation()
+        p_WCommand = self._pose_port.Eval(context).translation() + delta
+        seen = set()
+        for pair in pairs:
+            if pair.X_WO is None or np.linalg.norm(pair.v_WO) >= self._params.rest_speed_m_s:
+                continue
+            key = pair.X_WO.tobytes()
+            if key in seen or pair.distance >= self._params.influence_m:
+                continue
+            seen.add(key)
+            via = resting_detour(p_WG, p_WCommand, pair.X_WO, pair.half_size,
+                                 self._params.detour_margin_m)
+            if via is not None:
+                return via
+        return None
 
     def _calc_pose(self, context, output):
         X = self._pose_port.Eval(context)
-        delta = context.get_discrete_state(self._state_index).get_value()[:3]
-        output.set_value(RigidTransform(X.rotation(), X.translation() + delta))
+        x = context.get_discrete_state(self._state_index).get_value()
+        p = x[7:10] if x[10] > 0.5 else X.translation() + x[:3]
+        output.set_value(RigidTransform(X.rotation(), p))
 
     def _calc_nominal(self, context, output):
         X = self._measured_port.Eval(context)
@@ -292,21 +316,25 @@ class ObstacleCouplingSystem(LeafSystem):
 
     def _calc_twist(self, context, output):
         V = np.array(self._twist_port.Eval(context), dtype=float)
-        V[3:] += context.get_discrete_state(self._state_index).get_value()[3:6]
+        x = context.get_discrete_state(self._state_index).get_value()
+        # A via point holds still: no feed-forward along the nominal path.
+        V[3:] = 0.0 if x[10] > 0.5 else V[3:] + x[3:6]
         output.SetFromVector(V)
 
 
-def add_obstacle_coupling(builder, scenario, next_pose, next_twist, tracker_pose_input):
+def add_obstacle_coupling(builder, scenario, next_pose, next_twist, tracker_pose_input, *,
+                          detour=True):
     """Adds an ``ObstacleCouplingSystem`` (the scenario's k, c, m) after our tracker's
     ``next_pose`` / ``next_twist`` outputs in a controller ``builder``, feeds the tracker's
     ``tracker_pose_input`` (X_WE) with ``X_WE_nominal`` (the measured pose from the
     controller's ``X_WE`` input, which must be exported already), exports its report input
     as ``obstacle_report`` and its state as ``obstacle_coupling``; returns the coupled pose
-    and twist outputs."""
+    and twist outputs. ``detour``: ``CouplingParams.detour``."""
     coupling = builder.AddNamedSystem(
         "obstacle_coupling",
         ObstacleCouplingSystem(k=scenario.dct.k, c=scenario.dct.c, m=scenario.dct.m,
-                               period_s=1.0 / scenario.control_rate_hz),
+                               period_s=1.0 / scenario.control_rate_hz,
+                               params=CouplingParams(detour=detour)),
     )
     builder.Connect(next_pose, coupling.GetInputPort("X_WNext"))
     builder.Connect(next_twist, coupling.GetInputPort("V_WNext"))
