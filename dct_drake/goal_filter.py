@@ -456,9 +456,10 @@ class GoalFilter:
     ``disagreement_frames``: one heavy-tailed frame (a PnP pose off by a few outlier
     keypoints, inside the gate) pulls the agile model away for a frame or two, while a motion
     keeps it away. Measured on background_distractors with learned keypoints (7 seeds,
-    replayed offline): with a restart on every disagreeing frame the steady model was in use
-    in 0-62 % of the last 8 s at rest (19-27 restarts); with 5 frames in a row the estimate's
-    mean error there fell from 4.1 to 2.2 mm and from 0.035 to 0.020 APE.
+    replayed offline, ``benchmarks/replay_goal_filter.py``): with a restart on every
+    disagreeing frame the steady model was in use in 0-89 % of the last 8 s at rest (18-27
+    restarts); with 5 frames in a row the estimate's mean error there fell from 4.1 to 2.2 mm
+    and from 0.035 to 0.020 APE.
     """
 
     def __init__(self, *, agile=None, steady=None, nis_threshold=1.5, nis_frames=10,

@@ -1,0 +1,110 @@
+"""The goal filter replayed offline on a trial's perceived goals, for several settings of its
+at-rest restart (``GoalFilter.disagreement_frames``): per seed, how often the at-rest model
+was restarted, the share of the tail in which it was in use, and the filtered goal's mean
+error against the true goal over the tail (PE in mm, APE), beside the raw perceived goal's.
+
+    python benchmarks/replay_goal_filter.py background_distractors --seeds 0 1 2 3 4 5 9
+        [--method dct-restart-each-frame] [--profile learned_keypoints] [--frames 1 5]
+        [--after 4.0]
+
+The frames are recorded once per seed from a closed-loop trial of ``--method`` (the filter
+being replayed does not steer that arm: an open-loop comparison of the estimates). A new
+frame is one where the logged perceived goal changes; its capture time is the camera's
+schedule, as ``GoalFilterSystem`` infers it.
+"""
+
+import argparse
+
+import numpy as np
+
+
+def record(scenario, method, seed, profile):
+    """The logged series of one trial (kinematic arm)."""
+    from dct_drake.trial import simulate_trial
+
+    return simulate_trial(scenario, method, seed=seed, plant="kinematic",
+                          profile=profile).series
+
+
+def replay(series, scenario, make_filter):
+    """The filter's estimate at every logged tick (n, 12), its share of ticks using the
+    at-rest model (n,) and the filter at the end."""
+    from dct_drake.goal_filter import latest_capture_time
+    from dct_drake.systems.sensing import pose_to_vector, vector_to_pose
+
+    perception = scenario.perception
+    period = 1.0 / scenario.control_rate_hz
+    goal_filter, last = make_filter(), None
+    estimates = np.full((len(series["t"]), 12), np.nan)
+    steady = np.zeros(len(series["t"]), dtype=bool)
+    for i, t in enumerate(series["t"]):
+        row = series["X_WGoal_perceived"][i]
+        if last is None or not np.array_equal(row, last):
+            last = row
+            t_capture = latest_capture_time(t, frame_rate_hz=perception.frame_rate_hz,
+                                            latency_s=perception.latency_s, delay_s=period)
+            if goal_filter.last_time is not None:
+                t_capture = max(t_capture, goal_filter.last_time)
+            goal_filter.update(t_capture, vector_to_pose(row))
+        estimate = goal_filter.predict(t)
+        if estimate is not None:
+            estimates[i] = pose_to_vector(estimate.X)
+        steady[i] = goal_filter.using_steady
+    return estimates, steady, goal_filter
+
+
+def errors(series, rows, mask):
+    """Mean PE (mm) and APE of ``rows`` against the true goal over ``mask``."""
+    from dct_drake.metrics import ape
+    from dct_drake.systems.sensing import vector_to_poses
+
+    p_true, R_true = vector_to_poses(series["X_WGoal"][mask])
+    p, R = vector_to_poses(rows[mask])
+    return (1e3 * float(np.mean(np.linalg.norm(p_true - p, axis=1))),
+            float(np.mean(ape(R_true, R))))
+
+
+def main():
+    import functools
+
+    from dct_drake.goal_filter import GoalFilter
+    from dct_drake.models import scenarios_dir
+    from dct_drake.scenario import load_scenario, with_profile
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--method", default="dct-restart-each-frame")
+    parser.add_argument("--profile", default="learned_keypoints",
+                        choices=("marker", "learned_keypoints"))
+    parser.add_argument("--frames", type=int, nargs="+", default=[1, 5])
+    parser.add_argument("--after", type=float, default=4.0, help="start of the tail (s)")
+    args = parser.parse_args()
+
+    scenario = with_profile(load_scenario(scenarios_dir() / f"{args.scenario}.yaml"),
+                            args.profile)
+    print(f"{args.scenario}, {args.profile}, frames recorded from {args.method}; "
+          f"errors over t > {args.after:g} s")
+    print(f"{'seed':>4} {'frames':>6} {'restarts':>8} {'at rest':>8} {'PE mm':>7} "
+          f"{'APE':>7}   raw: {'PE mm':>6} {'APE':>7}")
+    totals = {n: [] for n in args.frames}
+    for seed in args.seeds:
+        series = record(scenario, args.method, seed, args.profile)
+        mask = series["t"] > args.after
+        raw = errors(series, series["X_WGoal_perceived"], mask)
+        for n in args.frames:
+            make = functools.partial(GoalFilter, correlated_noise=True, maneuver_agreement=True,
+                                     disagreement_frames=n)
+            estimates, steady, goal_filter = replay(series, scenario, make)
+            pe, a = errors(series, estimates, mask)
+            totals[n].append((pe, a))
+            print(f"{seed:>4} {n:>6} {goal_filter.num_restarts:>8} "
+                  f"{100 * steady[mask].mean():>7.0f}% {pe:>7.2f} {a:>7.4f}   "
+                  f"     {raw[0]:>6.2f} {raw[1]:>7.4f}")
+    for n, values in totals.items():
+        pe, a = np.mean(values, axis=0)
+        print(f"mean over {len(values)} seeds, {n} frame(s): PE {pe:.2f} mm, APE {a:.4f}")
+
+
+if __name__ == "__main__":
+    main()
