@@ -43,8 +43,8 @@ def main():
             distance = 1e3 * np.linalg.norm(
                 series["X_WE"][rows, :3] - series["X_WGoal"][rows, :3], axis=1)
             duration = result.metrics.duration_s
-            line = (f"{method:<12}{attempt:>5}"
-                    f"{'-' if duration is None else f'{duration:.2f}':>8}   "
+            settled = duration is not None and np.isfinite(duration)
+            line = (f"{method:<12}{attempt:>5}{f'{duration:.2f}' if settled else '-':>8}   "
                     + " ".join(f"{d:>6.0f}" for d in distance))
             if "control_point" in series:
                 line += "   eta " + " ".join(f"{e:.2f}" for e in series["control_point"][rows, 7])

@@ -230,8 +230,8 @@ class ObstacleCouplingSystem(LeafSystem):
     the offset (position only) and its twist plus the offset's rate; ``coupling`` is
     ``[delta (3), delta' (3), |C|, via point (3), detour]`` (m, m/s, m/s^2, m, 0/1). While a
     box at rest lies across the straight way to the coupled point, the output is instead
-    the via point over it (``resting_detour``), with no feed-forward. An unconnected report: no coupling.
-    With ``X_WGoal`` connected, the coupling term fades linearly to zero as the nominal
+    the via point over it (``resting_detour``), with no feed-forward. An unconnected report:
+    no coupling. With ``X_WGoal`` connected, the coupling term fades linearly to zero as the nominal
     control point comes within ``goal_fade_m`` of the goal: a potential field's push on a
     resting obstacle would otherwise hold the gripper off a goal beside it.
     ``X_WE_nominal`` is the measured gripper pose ``X_WE`` moved back by the offset: what the
