@@ -38,12 +38,20 @@ def min_clearance_m(scenario, q_log, stride=10):
 
 def table(folders):
     """A markdown table per method from the trial records (``trials/*/*/*.json``) that
-    ``dct-drake bench --out FOLDER`` stored in ``folders``: trials, SR, collision-free share
-    and the smallest and median per-trial minimum obstacle distance (mm)."""
+    ``dct-drake bench --out FOLDER`` stored in ``folders``, or from a bench's results.csv
+    given instead of a folder: trials, SR, collision-free share and the smallest and median
+    per-trial minimum obstacle distance (mm)."""
     from pathlib import Path
+
+    from dct_drake.sweep.store import read_results_csv
 
     rows = {}
     for folder in folders:
+        if Path(folder).suffix == ".csv":
+            for row in read_results_csv(folder):
+                if row["success"] is not None and row["environment_collision"] is not None:
+                    rows.setdefault(row["method"], []).append(row)
+            continue
         for path in sorted(Path(folder).glob("trials/*/*/*.json")):
             record = json.loads(path.read_text())
             m = record.get("metrics")
