@@ -23,8 +23,11 @@ def main():
     def key(row):
         return row["method"], row["scenario"], int(row["attempt"])
 
-    new = {key(row): row for row in read_results_csv(args.new)}
-    base = read_results_csv(args.base)
+    try:
+        new = {key(row): row for row in read_results_csv(args.new)}
+        base = read_results_csv(args.base)
+    except OSError as e:
+        parser.exit(2, f"merge_results.py: {e.filename}: {e.strerror}\n")
     replaced = sum(1 for row in base if key(row) in new)
     merged = [new.pop(key(row), row) for row in base]
     merged += list(new.values())
