@@ -31,3 +31,21 @@ def saturate_twist(V, *, max_linear=CARTESIAN_LINEAR_SPEED_LIMIT,
     if not np.all(np.isfinite(V)):
         return V
     return V * twist_scale(V, max_linear=max_linear, max_angular=max_angular)
+
+
+def rate_limit_twist(V, V_prev, *, dt, max_linear_acceleration, max_angular_acceleration):
+    """``V = [w; v]`` moved no further from ``V_prev`` than the accelerations allow in ``dt``
+    (s): each part's change is scaled to at most ``max_angular_acceleration`` dt (rad/s) and
+    ``max_linear_acceleration`` dt (m/s), its direction kept. A limit of 0 means none; a
+    non-finite ``V`` is passed on, and a non-finite ``V_prev`` gives ``V`` (a restart)."""
+    V = np.array(V, dtype=float).reshape(6)
+    V_prev = np.asarray(V_prev, dtype=float).reshape(6)
+    if not (np.all(np.isfinite(V)) and np.all(np.isfinite(V_prev))):
+        return V
+    change = V - V_prev
+    for part, limit in ((slice(0, 3), max_angular_acceleration),
+                        (slice(3, 6), max_linear_acceleration)):
+        norm = np.linalg.norm(change[part])
+        if limit > 0 and norm > limit * dt:
+            change[part] *= limit * dt / norm
+    return V_prev + change

@@ -262,6 +262,12 @@ class DctTrackerConfig:
     feedback_gain: float = 20.0
     """Gain (1/s) of the feedback on the control point; a gain above the control rate is
     clamped to it (the paper's law, the step to the control point in one tick)."""
+    feedforward_max_linear_acceleration: float = 0.0
+    """With the feed-forward: its linear part may change by at most this (m/s^2) per second
+    (``control_laws.TwistRateLimiter``; the feedback is not limited); 0 (default): no
+    limit. Method ``dct-ff-rate-limit`` sets 3."""
+    feedforward_max_angular_acceleration: float = 0.0
+    """The same for the angular part (rad/s^2); ``dct-ff-rate-limit`` sets 6."""
     time_optimal: bool = True
     """Choose eta each tick, the fastest within the joint speed cap
     (``dct_drake.time_scaling``); False: the fixed ``dct.eta``."""
@@ -1091,6 +1097,10 @@ SCENARIO_RANGES = [
     Choice("dct.forcing", FORCING_CHOICES, "the paper's, or the classic DMP's"),
     Bound("dct_tracker.feedback_gain", 0.0, 1000.0, "1/s", lo_open=True,
           why="above the control rate it is clamped to it: the paper's law, gain 1/dt"),
+    Bound("dct_tracker.feedforward_max_linear_acceleration", 0.0, 100.0, "m/s^2",
+          why="0: the feed-forward is not rate-limited"),
+    Bound("dct_tracker.feedforward_max_angular_acceleration", 0.0, 100.0, "rad/s^2",
+          why="0: the feed-forward is not rate-limited"),
     Bound("dct_tracker.eta_min", 0.05, 10.0, why="a rollout lasts eta x the demonstration"),
     Bound("dct_tracker.eta_max", lambda s: s.dct_tracker.eta_min, 10.0,
           doc="[eta_min, 10]", why="the slowest time scale the choice may take"),

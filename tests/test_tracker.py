@@ -417,3 +417,52 @@ def test_dct_paper_reproduces_the_paper_version_on_the_default_scenario():
     assert m.ape == pytest.approx(PAPER_DCT_DEFAULT["ape"], abs=2e-4)
     assert (m.band_exits_after_disturbance
             == PAPER_DCT_DEFAULT["band_exits_after_disturbance"])
+
+
+def test_rate_limit_twist_bounds_each_part_and_keeps_its_direction():
+    from dct_drake.saturation import rate_limit_twist
+
+    V_prev = np.zeros(6)
+    V = np.array([0.0, 0.0, 1.0, 0.3, 0.4, 0.0])  # 1 rad/s, 0.5 m/s
+    out = rate_limit_twist(V, V_prev, dt=0.01, max_linear_acceleration=3.0,
+                           max_angular_acceleration=6.0)
+    np.testing.assert_allclose(out[:3], [0.0, 0.0, 0.06], atol=1e-12)
+    np.testing.assert_allclose(out[3:], [0.018, 0.024, 0.0], atol=1e-12)
+    # Within the limits, or with a limit of 0 (none), the twist passes unchanged.
+    small = np.array([0.0, 0.0, 0.05, 0.01, 0.0, 0.0])
+    np.testing.assert_array_equal(
+        rate_limit_twist(small, V_prev, dt=0.01, max_linear_acceleration=3.0,
+                         max_angular_acceleration=6.0), small)
+    np.testing.assert_array_equal(
+        rate_limit_twist(V, V_prev, dt=0.01, max_linear_acceleration=0.0,
+                         max_angular_acceleration=0.0), V)
+    # A restart (no previous output) passes V through.
+    np.testing.assert_array_equal(
+        rate_limit_twist(V, np.full(6, np.nan), dt=0.01, max_linear_acceleration=3.0,
+                         max_angular_acceleration=6.0), V)
+
+
+def test_twist_rate_limiter_system_ramps_a_step_without_delay():
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from dct_drake.systems.control_laws import TwistRateLimiter
+
+    builder = DiagramBuilder()
+    step = builder.AddSystem(ConstantVectorSource(np.array([0, 0, 0, 0.5, 0, 0.0])))
+    limiter = builder.AddSystem(TwistRateLimiter(
+        period_s=0.01, max_linear_acceleration=3.0, max_angular_acceleration=6.0))
+    builder.Connect(step.get_output_port(), limiter.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = limiter.GetMyContextFromRoot(simulator.get_mutable_context())
+    # The first tick passes the input through (nothing to limit against)...
+    assert limiter.get_output_port().Eval(context)[3] == pytest.approx(0.5)
+    # ...and from a stored output of 0, it ramps at 3 m/s^2: 0.03 m/s per 10 ms tick.
+    context.SetDiscreteState(np.zeros(6))
+    values = []
+    for k in range(1, 4):
+        values.append(limiter.get_output_port().Eval(context)[3])
+        simulator.AdvanceTo(0.01 * k)
+    np.testing.assert_allclose(values, [0.03, 0.06, 0.09], atol=1e-12)

@@ -50,6 +50,7 @@ METHODS = {
     "dct-no-feedforward": _dct.make_dct_no_feedforward_controller,
     "dct-fixed-eta": _dct.make_dct_fixed_eta_controller,
     "dct-se3-rule": _dct.make_dct_se3_rule_controller,
+    "dct-ff-rate-limit": _dct.make_dct_ff_rate_limit_controller,
     "dct-no-coupling": _dct.make_dct_no_coupling_controller,
     "dct-no-detour": _dct.make_dct_no_detour_controller,
     "pbvs": _pbvs.make_pbvs_controller,

@@ -12,8 +12,9 @@ Two generations:
   with a finite feedback gain, and optionally the weighted SE(3) rule.
   ``dct-no-filter``, ``dct-no-feedforward`` and ``dct-fixed-eta`` switch one of them off
   each (``dct-white-noise-filter``, ``dct-any-maneuver`` and ``dct-restart-each-frame`` one
-  part of the filter's noise model); ``dct-se3-rule`` turns the weighted SE(3) rule on (the default keeps the paper's
-  position rule, which measured better).
+  part of the filter's noise model); ``dct-se3-rule`` turns the weighted SE(3) rule on (the
+  default keeps the paper's position rule, which measured better) and ``dct-ff-rate-limit``
+  the feed-forward's rate limit (a candidate measured on too few trials to be the default).
 """
 
 import dataclasses
@@ -32,6 +33,7 @@ from dct_drake.systems.control_laws import (
     KeypointVelocityController,
     PoseFeedforwardController,
     PoseVelocityController,
+    TwistRateLimiter,
 )
 from dct_drake.systems.dct import (
     ConstraintPointSelectorSystem,
@@ -221,6 +223,14 @@ def _make_tracker(inputs, *, law="pose", **overrides):
             builder, scenario, next_pose, next_twist, tracker.GetInputPort("X_WE"),
             detour=config.resting_detour)
     if gain is not None:
+        limits = (config.feedforward_max_linear_acceleration,
+                  config.feedforward_max_angular_acceleration)
+        if any(limits):
+            limiter = builder.AddNamedSystem("feedforward_rate_limiter", TwistRateLimiter(
+                period_s=period,
+                max_linear_acceleration=limits[0], max_angular_acceleration=limits[1]))
+            builder.Connect(next_twist, limiter.get_input_port())
+            next_twist = limiter.get_output_port()
         builder.Connect(next_twist, law.GetInputPort("V_WE_feedforward"))
     diff_ik = add_diff_ik(builder, inputs)
     builder.Connect(next_pose, law.GetInputPort("X_WE_desired"))
@@ -290,6 +300,17 @@ def make_dct_no_coupling_controller(inputs):
 def make_dct_no_detour_controller(inputs):
     """Ablation: ``dct`` without the detour over a moving obstacle come to rest."""
     return _make_tracker(inputs, resting_detour=False)
+
+
+FF_RATE_LIMIT = (3.0, 6.0)
+"""``dct-ff-rate-limit``'s bounds on the feed-forward's change (m/s^2, rad/s^2)."""
+
+
+def make_dct_ff_rate_limit_controller(inputs):
+    """Variant: ``dct`` with its feed-forward rate-limited (``FF_RATE_LIMIT``)."""
+    linear, angular = FF_RATE_LIMIT
+    return _make_tracker(inputs, feedforward_max_linear_acceleration=linear,
+                         feedforward_max_angular_acceleration=angular)
 
 
 SE3_RULE_WEIGHT = 0.1

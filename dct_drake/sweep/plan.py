@@ -24,6 +24,7 @@ METHOD_CATEGORIES = {
     "dct-no-feedforward": "ablation",
     "dct-fixed-eta": "ablation",
     "dct-se3-rule": "ablation",
+    "dct-ff-rate-limit": "ablation",
     "dct-white-noise-filter": "ablation",
     "dct-any-maneuver": "ablation",
     "dct-restart-each-frame": "ablation",

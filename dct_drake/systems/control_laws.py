@@ -11,7 +11,7 @@ from dct_drake.keypoint_control import (
     camera_to_gripper_velocity,
     camera_twist_from_keypoints,
 )
-from dct_drake.saturation import saturate_twist
+from dct_drake.saturation import rate_limit_twist, saturate_twist
 
 
 def pose_differential_velocity(X_WE, X_WNext, dt):
@@ -77,6 +77,47 @@ def feedforward_feedback_velocity(X_WE, X_WNext, V_ff, *, gain, dt):
     V_paper = pose_differential_velocity(X_WE, X_WNext, dt)
     blend = gain * dt
     return (1.0 - blend) * np.asarray(V_ff, dtype=float) + blend * V_paper
+
+
+class TwistRateLimiter(LeafSystem):
+    """A twist whose change per second is bounded (``saturation.rate_limit_twist``).
+
+    .. pydrake_system::
+
+        name: TwistRateLimiter
+        input_ports:
+        - V_in
+        output_ports:
+        - V_out
+
+    ``V_out`` is ``V_in`` moved no further from the last tick's output than the limits
+    allow in one ``period_s`` (direct feedthrough: no tick of delay); the state holds that
+    output, updated every ``period_s``. The first tick passes ``V_in`` through.
+    """
+
+    def __init__(self, *, period_s, max_linear_acceleration, max_angular_acceleration):
+        super().__init__()
+        if not period_s > 0:
+            raise ValueError(f"TwistRateLimiter: period_s must be positive, got {period_s}")
+        self._period = float(period_s)
+        self._limits = dict(max_linear_acceleration=float(max_linear_acceleration),
+                            max_angular_acceleration=float(max_angular_acceleration))
+        self._input = self.DeclareVectorInputPort("V_in", 6)
+        # The last output; NaN before the first tick.
+        self._state_index = self.DeclareDiscreteState(np.full(6, np.nan))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareVectorOutputPort("V_out", 6, self._calc)
+
+    def _limited(self, context):
+        return rate_limit_twist(
+            self._input.Eval(context), context.get_discrete_state(self._state_index).get_value(),
+            dt=self._period, **self._limits)
+
+    def _update(self, context, discrete_state):
+        discrete_state.set_value(self._state_index, self._limited(context))
+
+    def _calc(self, context, output):
+        output.SetFromVector(self._limited(context))
 
 
 class PoseFeedforwardController(LeafSystem):
