@@ -10,7 +10,8 @@ error against the true goal over the tail (PE in mm, APE), beside the raw percei
 The frames are recorded once per seed from a closed-loop trial of ``--method`` (the filter
 being replayed does not steer that arm: an open-loop comparison of the estimates). A new
 frame is one where the logged perceived goal changes; its capture time is the camera's
-schedule, as ``GoalFilterSystem`` infers it.
+schedule, as ``GoalFilterSystem`` infers it (``methods.dct.goal_capture_time``), and the
+filter is the tracker's (``methods.dct.goal_filter_factory``) with each ``--frames``.
 """
 
 import argparse
@@ -29,11 +30,11 @@ def record(scenario, method, seed, profile):
 def replay(series, scenario, make_filter):
     """The filter's estimate at every logged tick (n, 12), its share of ticks using the
     at-rest model (n,) and the filter at the end."""
-    from dct_drake.goal_filter import latest_capture_time
+    from dct_drake.methods.dct import goal_capture_time
     from dct_drake.systems.sensing import pose_to_vector, vector_to_pose
 
-    perception = scenario.perception
-    period = 1.0 / scenario.control_rate_hz
+    # As GoalFilterSystem: without a camera schedule a goal is stamped with its own tick.
+    capture_time = goal_capture_time(scenario) or (lambda t: t)
     goal_filter, last = make_filter(), None
     estimates = np.full((len(series["t"]), 12), np.nan)
     steady = np.zeros(len(series["t"]), dtype=bool)
@@ -41,8 +42,7 @@ def replay(series, scenario, make_filter):
         row = series["X_WGoal_perceived"][i]
         if last is None or not np.array_equal(row, last):
             last = row
-            t_capture = latest_capture_time(t, frame_rate_hz=perception.frame_rate_hz,
-                                            latency_s=perception.latency_s, delay_s=period)
+            t_capture = capture_time(t)
             if goal_filter.last_time is not None:
                 t_capture = max(t_capture, goal_filter.last_time)
             goal_filter.update(t_capture, vector_to_pose(row))
@@ -65,9 +65,9 @@ def errors(series, rows, mask):
 
 
 def main():
-    import functools
+    import dataclasses
 
-    from dct_drake.goal_filter import GoalFilter
+    from dct_drake.methods.dct import goal_filter_factory
     from dct_drake.models import scenarios_dir
     from dct_drake.scenario import load_scenario, with_profile
 
@@ -93,8 +93,8 @@ def main():
         mask = series["t"] > args.after
         raw = errors(series, series["X_WGoal_perceived"], mask)
         for n in args.frames:
-            make = functools.partial(GoalFilter, correlated_noise=True, maneuver_agreement=True,
-                                     disagreement_frames=n)
+            make = goal_filter_factory(
+                dataclasses.replace(scenario.dct_tracker, disagreement_frames=n))
             estimates, steady, goal_filter = replay(series, scenario, make)
             pe, a = errors(series, estimates, mask)
             totals[n].append((pe, a))

@@ -143,6 +143,14 @@ def goal_capture_time(scenario):
     )
 
 
+def goal_filter_factory(config):
+    """A no-argument callable making the ``GoalFilter`` of a ``dct_tracker:`` section."""
+    return functools.partial(
+        GoalFilter, correlated_noise=config.correlated_noise,
+        maneuver_agreement=config.maneuver_agreement,
+        disagreement_frames=config.disagreement_frames)
+
+
 def _make_tracker(inputs, *, law="pose", **overrides):
     """Our tracker, with the scenario's ``dct_tracker:`` settings and ``overrides`` of them."""
     scenario = inputs.scenario
@@ -175,10 +183,7 @@ def _make_tracker(inputs, *, law="pose", **overrides):
             "goal_filter",
             GoalFilterSystem(
                 period_s=period, capture_time=goal_capture_time(scenario),
-                make_filter=functools.partial(
-                    GoalFilter, correlated_noise=config.correlated_noise,
-                    maneuver_agreement=config.maneuver_agreement,
-                    disagreement_frames=config.disagreement_frames),
+                make_filter=goal_filter_factory(config),
             ),
         )
         builder.Connect(goal.GetOutputPort("X_WGoal_filtered"), tracker.GetInputPort("X_WGoal"))
