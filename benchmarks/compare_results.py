@@ -1,6 +1,8 @@
 """Two benches side by side: per method, SR, mean Dur. and PE of the successful trials, mean
 OS/OC and median wall time, over the trials (method, scenario, attempt) of NEW that OLD has
-too; with ``--trials METHOD`` also that method's trials one by one.
+too; with ``--trials METHOD`` also that method's trials one by one and how many of them
+changed: success, Dur. (equal to the digit) and PE (by more than ``PE_CHANGE_MM`` either
+way, over the trials both succeeded).
 
     python benchmarks/compare_results.py OLD/results.csv NEW/results.csv [--trials dct]
 """
@@ -9,6 +11,8 @@ import argparse
 import csv
 import math
 import statistics
+
+PE_CHANGE_MM = 0.01
 
 
 def load(path):
@@ -52,6 +56,17 @@ def main():
                   f"{number(o['duration_s']):5.2f} s {number(o['position_error_mm']):.2f} mm | "
                   f"new {n['success']:<5} {number(n['duration_s']):5.2f} s "
                   f"{number(n['position_error_mm']):.2f} mm")
+        trials = [(old[k], new[k]) for k in shared if k[0] == args.trials]
+        both = [(o, n) for o, n in trials if o["success"] == n["success"] == "True"]
+        change = [number(n["position_error_mm"]) - number(o["position_error_mm"])
+                  for o, n in both]
+        flipped = sum(o["success"] != n["success"] for o, n in trials)
+        same_dur = sum(o["duration_s"] == n["duration_s"] for o, n in trials)
+        lower = sum(c < -PE_CHANGE_MM for c in change)
+        higher = sum(c > PE_CHANGE_MM for c in change)
+        print(f"{args.trials}: success changed in {flipped} of {len(trials)}; Dur. equal in "
+              f"{same_dur}; PE lower by > {PE_CHANGE_MM} mm in {lower}, higher in {higher} "
+              f"of {len(both)} (largest drop {-min(change, default=0.0):.2f} mm)")
 
 
 if __name__ == "__main__":

@@ -36,28 +36,33 @@ def min_clearance_m(scenario, q_log, stride=10):
     return min(model.min_distance(q) for q in q_log[::stride])
 
 
-def table(folders):
-    """A markdown table per method from the trial records (``trials/*/*/*.json``) that
-    ``dct-drake bench --out FOLDER`` stored in ``folders``, or from a bench's results.csv
-    given instead of a folder: trials, SR, collision-free share and the smallest and median
-    per-trial minimum obstacle distance (mm)."""
+def table(folders, by_scenario=False):
+    """A markdown table per method (``by_scenario``: per method and scenario) from the trial
+    records (``trials/*/*/*.json``) that ``dct-drake bench --out FOLDER`` stored in
+    ``folders``, or from a bench's results.csv given instead of a folder: trials, SR,
+    collision-free share and the smallest and median per-trial minimum obstacle distance
+    (mm)."""
     from pathlib import Path
 
     from dct_drake.sweep.store import read_results_csv
+
+    def key(trial):
+        return (f"`{trial['method']}` {trial['scenario']}" if by_scenario
+                else f"`{trial['method']}`")
 
     rows = {}
     for folder in folders:
         if Path(folder).suffix == ".csv":
             for row in read_results_csv(folder):
                 if row["success"] is not None and row["environment_collision"] is not None:
-                    rows.setdefault(row["method"], []).append(row)
+                    rows.setdefault(key(row), []).append(row)
             continue
         for path in sorted(Path(folder).glob("trials/*/*/*.json")):
             record = json.loads(path.read_text())
             m = record.get("metrics")
             if not m:
                 continue
-            rows.setdefault(record["method"], []).append(m)
+            rows.setdefault(key(record), []).append(m)
     lines = ["| method | trials | SR | collision-free | min distance (mm) | median of trial "
              "minima (mm) |", "|---|---:|---:|---:|---:|---:|"]
     for method, ms in rows.items():
@@ -66,7 +71,7 @@ def table(folders):
         free = sum(not m["environment_collision"] for m in ms)
         d = [1e3 * m["min_obstacle_distance_m"] for m in ms
              if m.get("min_obstacle_distance_m") is not None]
-        lines.append(f"| `{method}` | {n} | {ok}/{n} ({100 * ok / n:.0f} %) | {free}/{n} | "
+        lines.append(f"| {method} | {n} | {ok}/{n} ({100 * ok / n:.0f} %) | {free}/{n} | "
                      f"{min(d):.1f} | {float(np.median(d)):.1f} |")
     return "\n".join(lines)
 
@@ -75,6 +80,8 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--table", nargs="+", metavar="BENCH_OUT", default=None,
                         help="print the per-method table of these bench output folders")
+    parser.add_argument("--by-scenario", action="store_true",
+                        help="with --table: one row per method and scenario")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--methods", nargs="+", default=list(METHODS))
     parser.add_argument("--scenarios", nargs="+", default=None)
@@ -82,7 +89,7 @@ def main():
     parser.add_argument("--plant", choices=("dynamic", "kinematic"), default=None)
     args = parser.parse_args()
     if args.table:
-        print(table(args.table))
+        print(table(args.table, by_scenario=args.by_scenario))
         return
     if args.scenarios is None:
         args.scenarios = list(MOVING_SCENARIOS if args.moving else SCENARIOS)
