@@ -95,7 +95,8 @@ class CouplingParams:
     detour_margin_m: float = 0.04
     """Clearance (m) of the grasp frame the detour keeps from a resting box's faces (the via
     point aims 20 % beyond it). 6 cm held the arm near a singularity over the box
-    (obstacle_moving_stop, attempt 2); 4 cm passed 19 mm clear of it."""
+    (obstacle_moving_stop, attempt 2, one run); 4 cm passed 19 mm clear of it (the test
+    ``test_dct_goes_over_a_box_come_to_rest_in_its_way``)."""
     rest_speed_m_s: float = 0.01
     """A box whose witness point moves slower than this (m/s) is at rest."""
 
