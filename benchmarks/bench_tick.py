@@ -101,7 +101,7 @@ def _tick_pieces(scenario, repeats):
     diagram = tracking.diagram
     controller = tracking.controller
     tracker = controller.GetSubsystemByName("dct_tracker")
-    goal_filter = controller.GetSubsystemByName("goal_filter")
+    goal_filter = diagram.GetSubsystemByName("goal_filter")  # the station's shared stage
     law = controller.GetSubsystemByName("pose_velocity_controller")
     diff_ik = controller.GetSubsystemByName("diff_ik")
     camera = diagram.GetSubsystemByName("camera")

@@ -10,8 +10,8 @@ error against the true goal over the tail (PE in mm, APE), beside the raw percei
 The frames are recorded once per seed from a closed-loop trial of ``--method`` (the filter
 being replayed does not steer that arm: an open-loop comparison of the estimates). A new
 frame is one where the logged perceived goal changes; its capture time is the camera's
-schedule, as ``GoalFilterSystem`` infers it (``methods.dct.goal_capture_time``), and the
-filter is the tracker's (``methods.dct.goal_filter_factory``) with each ``--frames``.
+schedule, as ``GoalFilterSystem`` infers it (``goal_estimation.goal_capture_time``), and the
+filter is the shared stage's (``goal_estimation.goal_filter_factory``) with each ``--frames``.
 """
 
 import argparse
@@ -30,11 +30,12 @@ def record(scenario, method, seed, profile):
 def replay(series, scenario, make_filter):
     """The filter's estimate at every logged tick (n, 12), its share of ticks using the
     at-rest model (n,) and the filter at the end."""
-    from dct_drake.methods.dct import goal_capture_time
+    from dct_drake.systems.goal_estimation import goal_capture_time
     from dct_drake.systems.sensing import pose_to_vector, vector_to_pose
 
     # As GoalFilterSystem: without a camera schedule a goal is stamped with its own tick.
-    capture_time = goal_capture_time(scenario) or (lambda t: t)
+    capture_time = (goal_capture_time(scenario.perception, scenario.control_rate_hz)
+                    or (lambda t: t))
     goal_filter, last = make_filter(), None
     estimates = np.full((len(series["t"]), 12), np.nan)
     steady = np.zeros(len(series["t"]), dtype=bool)
@@ -67,7 +68,7 @@ def errors(series, rows, mask):
 def main():
     import dataclasses
 
-    from dct_drake.methods.dct import goal_filter_factory
+    from dct_drake.systems.goal_estimation import goal_filter_factory
     from dct_drake.models import scenarios_dir
     from dct_drake.scenario import load_scenario, with_profile
 
@@ -94,7 +95,7 @@ def main():
         raw = errors(series, series["X_WGoal_perceived"], mask)
         for n in args.frames:
             make = goal_filter_factory(
-                dataclasses.replace(scenario.dct_tracker, disagreement_frames=n))
+                dataclasses.replace(scenario.goal_filter, disagreement_frames=n))
             estimates, steady, goal_filter = replay(series, scenario, make)
             pe, a = errors(series, estimates, mask)
             totals[n].append((pe, a))

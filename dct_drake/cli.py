@@ -7,11 +7,13 @@ allowed range (``dct_drake.validation``).
 """
 
 import argparse
+import dataclasses
 import os
 from pathlib import Path
 import sys
 
 from dct_drake import __version__
+from dct_drake.estimators import ESTIMATORS
 from dct_drake.validation import (
     InputError,
     check_output_dir,
@@ -54,6 +56,11 @@ def _add_trial_arguments(parser):
         "--plant", choices=("dynamic", "kinematic"), default=None,
         help="arm model, overriding the scenario's robot.plant (see dct_drake.work_cell)",
     )
+    parser.add_argument(
+        "--estimator", choices=ESTIMATORS, default=None,
+        help="the goal estimate the method reads: the shared filter or the raw perceived goal "
+        "(default: the scenario's, else the method's own)",
+    )
 
 
 def _run_trial(scenario_path, args):
@@ -65,6 +72,8 @@ def _run_trial(scenario_path, args):
     try:
         scenario = with_plant(load_scenario(scenario_path, method_names=METHODS),
                               getattr(args, "plant", None))
+        if getattr(args, "estimator", None) is not None:
+            scenario = dataclasses.replace(scenario, estimator=args.estimator)
     except InputError:
         raise
     except ValueError as error:

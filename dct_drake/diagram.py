@@ -6,7 +6,8 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from dct_drake.methods import MethodInputs, make_controller
+from dct_drake.estimators import DEFAULT_ESTIMATOR
+from dct_drake.methods import MethodInputs, method_spec
 from dct_drake.station import TrackingStation, attach_controller, make_tracking_station
 from dct_drake.work_cell import (  # noqa: F401 (re-exported for callers of diagram)
     PD_GAINS,
@@ -42,15 +43,17 @@ LOGGED_PORTS = (
     ("commanded_velocity", "controller", "commanded_velocity"),
     ("penetration", "station", "monitor.penetration"),
     ("perception_status", "station", "goal.status"),
-    ("X_WGoal_perceived", "station", "goal.X_WGoal_vector"),
+    ("X_WGoal_perceived", "station", "goal.X_WGoal_measured_vector"),
+    ("X_WGoal_estimated", "station", "goal.X_WGoal_vector"),
     ("control_point", "controller", "control_point"),
     ("obstacle_clearance", "station", "monitor.obstacle_clearance"),
     ("obstacle_coupling", "controller", "obstacle_coupling"),
     ("command_status", "controller", "command_status"),
 )
 """(logged signal name, "station" or "controller", the port it samples), logged when the
-station or the controller has that port. ``X_WGoal_perceived`` is logged only where
-perception differs from the truth (a gate exists)."""
+station or the controller has that port. ``X_WGoal_perceived`` (the held measurement) is
+logged only where perception differs from the truth (a gate exists), ``X_WGoal_estimated``
+(what the controller read) only with the filtered goal."""
 EXPORTED_CONTROLLER_PORTS = ("safety_counts", "command_status", "command_counts")
 """The controller's outputs exported as ``controller.<name>`` for the trial to read."""
 
@@ -73,14 +76,20 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None, c
     """
     seed = scenario.seed if seed is None else int(seed)
     builder = DiagramBuilder()
-    station = make_tracking_station(builder, scenario, seed=seed)
+    if controller is None:
+        spec = method_spec(method)
+        # The method's view of the scenario sets its goal filter (an ablation's overlay).
+        estimator = spec.estimator_for(scenario)
+        goal_filter = spec.scenario_for(scenario).goal_filter
+    else:
+        spec, estimator, goal_filter = None, scenario.estimator or DEFAULT_ESTIMATOR, None
+    station = make_tracking_station(builder, scenario, seed=seed, estimator=estimator,
+                                    goal_filter=goal_filter)
     plant = station.plant
     inputs = MethodInputs(scenario=scenario, plant=plant, model_instance=station.model_instance,
-                          frame_E=station.frame_E)
+                          frame_E=station.frame_E, estimator=estimator)
     controller = builder.AddNamedSystem(
-        "controller",
-        make_controller(method, inputs) if controller is None else controller(inputs),
-    )
+        "controller", spec.build(inputs) if controller is None else controller(inputs))
     attach_controller(builder, station, controller)
     if extend is not None:
         extend(builder, station, controller)
@@ -92,6 +101,8 @@ def build_tracking_diagram(scenario, method="dct", *, seed=None, meshcat=None, c
             log_ports[name] = controller.GetOutputPort(port)
         elif source == "station" and port in station.outputs:
             if name == "X_WGoal_perceived" and "goal.status" not in station.outputs:
+                continue
+            if name == "X_WGoal_estimated" and "goal.V_WGoal" not in station.outputs:
                 continue
             log_ports[name] = station.outputs[port]
     loggers = {}

@@ -25,6 +25,7 @@ from pathlib import Path
 import sys
 import time
 
+from dct_drake.estimators import ESTIMATORS
 from dct_drake.scenario import PLANT_MODES
 from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.sweep.plan import duration_override, resolve_scenarios
@@ -83,12 +84,14 @@ class FaultTask:
     duration_s: float | None
     plant: str | None = None
     """``robot.plant`` for the trial (``dynamic`` or ``kinematic``); None: the scenario's."""
+    estimator: str | None = None
+    """The goal estimate every method reads (``filtered`` or ``raw``); None: each method's."""
     method_source: str = ""
     """The import string the worker resolves ``method`` from (``TrialTask.method_source``)."""
 
 
 def make_tasks(scenario_path, methods, axes, *, attempts=1, seed=0, duration_s=None,
-               plant=None):
+               plant=None, estimator=None):
     """One task per method, axis level and attempt (seed ``seed + attempt``)."""
     from dct_drake.methods import method_source
 
@@ -96,7 +99,7 @@ def make_tasks(scenario_path, methods, axes, *, attempts=1, seed=0, duration_s=N
     return [
         FaultTask(
             scenario_path=str(scenario_path), axis=axis, level=level, method=method,
-            seed=seed + a, duration_s=duration_s, plant=plant,
+            seed=seed + a, duration_s=duration_s, plant=plant, estimator=estimator,
             method_source="" if sources[method] == method else sources[method],
         )
         for axis, levels in axes.items()
@@ -126,6 +129,8 @@ def trial_tasks(tasks):
         variant = (("fault", task.axis, task.level),)
         if task.plant is not None:
             variant += (("plant", task.plant),)
+        if task.estimator is not None:
+            variant += (("estimator", task.estimator),)
         trials.append(TrialTask(
             scenario_path=str(resolved.path), scenario=resolved.name,
             category=resolved.category, digest=resolved.digest, method=task.method,
@@ -149,12 +154,13 @@ def fault_row(task, record, *, lost=""):
     ``traceback`` and no outcome columns."""
     row = {
         "method": task.method, "axis": task.axis, "level": task.level, "scenario": "",
-        "plant": "", "seed": task.seed, "error": "", "traceback": "",
+        "plant": "", "estimator": "", "seed": task.seed, "error": "", "traceback": "",
     }
     if record is None:
         row["error"] = f"not run: {lost}"
         return row
     row["scenario"], row["plant"] = record["scenario"], record.get("plant", "")
+    row["estimator"] = record.get("estimator", "")
     row["error"], row["traceback"] = record["error"], record.get("traceback", "")
     m = record["metrics"]
     if m is not None and not record["error"]:
@@ -316,6 +322,9 @@ def add_faults_arguments(parser):
         "--plant", choices=PLANT_MODES, default=None,
         help="arm model of every trial, overriding the scenario's robot.plant (default: the "
              "scenario's; the shipped one is dynamic)")
+    parser.add_argument(
+        "--estimator", choices=ESTIMATORS, default=None,
+        help="the goal estimate every method reads (default: each method's own)")
 
 
 MAX_WORKERS = 64
@@ -359,7 +368,7 @@ def faults_main(args):
         return 2
     axes = QUICK_AXES if args.quick else FAULT_AXES
     tasks = make_tasks(scenario, methods, axes, attempts=args.attempts,
-                       duration_s=args.duration, plant=args.plant)
+                       duration_s=args.duration, plant=args.plant, estimator=args.estimator)
     start = time.perf_counter()
     try:
         summary = run_faults(tasks, out_dir=args.out, executor=executor)

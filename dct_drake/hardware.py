@@ -212,7 +212,7 @@ class ControlDiagram:
     period_s: float
 
 
-CONTROL_INPUTS = ("X_WGoal", "X_WE", "robot_state", "keypoints_W", "velocity_scale")
+CONTROL_INPUTS = ("X_WGoal", "V_WGoal", "X_WE", "robot_state", "keypoints_W", "velocity_scale")
 """The controller inputs the LCM boundary carries (the rest stay unconnected)."""
 
 
@@ -234,8 +234,9 @@ def build_control_diagram(scenario, method, *, lcm, inbox):
     from pydrake.systems.lcm import LcmInterfaceSystem
 
     from dct_drake import models
-    from dct_drake.methods import MethodInputs, make_controller
+    from dct_drake.methods import MethodInputs, method_spec
     from dct_drake.systems.goal import box_symmetries
+    from dct_drake.systems.goal_estimation import add_goal_estimation
     from dct_drake.systems.lcm_bridge import (
         CommandSender,
         DetectionReceiver,
@@ -266,18 +267,31 @@ def build_control_diagram(scenario, method, *, lcm, inbox):
         p_TK=box_corners(scenario.target.size), symmetries=box_symmetries(scenario.target.size),
         lost_timeout_s=gate.lost_timeout_s, ramp_s=gate.ramp_s, period_s=period))
     builder.Connect(gripper.GetOutputPort("X_WF"), detections.GetInputPort("X_WE"))
-    controller = builder.AddNamedSystem("controller", make_controller(
-        method, MethodInputs(scenario=scenario, plant=plant, model_instance=gen3,
-                             frame_E=frame_E)))
+    # The goal-estimation stage of the station, here on the received detections.
+    spec = method_spec(method)
+    estimator = spec.estimator_for(scenario)
+    estimation = add_goal_estimation(
+        builder, estimator=estimator,
+        goal_filter_config=spec.scenario_for(scenario).goal_filter,
+        perception=scenario.perception, control_rate_hz=scenario.control_rate_hz,
+        X_WGoal=detections.GetOutputPort("X_WGoal"),
+        X_WGoal_vector=detections.GetOutputPort("X_WGoal_vector"),
+        keypoints_W=detections.GetOutputPort("keypoints_W"),
+        X_TG=scenario.grasp_offset.GetDeterministicValue(),
+        p_TK=box_corners(scenario.target.size))
+    controller = builder.AddNamedSystem("controller", spec.build(
+        MethodInputs(scenario=scenario, plant=plant, model_instance=gen3, frame_E=frame_E,
+                     estimator=estimator)))
     sources = {
-        "X_WGoal": detections.GetOutputPort("X_WGoal"),
+        "X_WGoal": estimation.X_WGoal,
+        "V_WGoal": estimation.V_WGoal,
         "X_WE": gripper.GetOutputPort("X_WF"),
         "robot_state": status.GetOutputPort("robot_state"),
-        "keypoints_W": detections.GetOutputPort("keypoints_W"),
+        "keypoints_W": estimation.keypoints_W,
         "velocity_scale": detections.GetOutputPort("velocity_scale"),
     }
     for name in CONTROL_INPUTS:
-        if controller.HasInputPort(name):
+        if controller.HasInputPort(name) and sources[name] is not None:
             builder.Connect(sources[name], controller.GetInputPort(name))
     sender = builder.AddNamedSystem("command_sender",
                                     CommandSender(lcm=lcm, nq=nq, period_s=period))

@@ -49,6 +49,7 @@ from dct_drake.camera import (
     LearnedKeypointNoise,
 )
 from dct_drake.demos import DEMO_RANGES, DemonstrationError, load_demonstration
+from dct_drake.estimators import ESTIMATORS
 from dct_drake.metrics import GRASP_HOLD_S
 from dct_drake.models import gen3_joint_limits
 from dct_drake.motion_segments import (  # noqa: F401 (the schema's segment types)
@@ -177,6 +178,26 @@ class SuccessConfig:
 
 
 @dc.dataclass(kw_only=True)
+class GoalFilterConfig:
+    """The noise model of the shared goal filter (``estimator: filtered``;
+    ``dct_drake.systems.goal_estimation``), the same for every method that reads it."""
+
+    correlated_noise: bool = True
+    """The filter estimates the time correlation of the measurement noise
+    (``goal_filter.NoiseCorrelationEstimator``) and averages a target at rest accordingly;
+    False: it treats the noise as white (method ``dct-white-noise-filter``)."""
+    maneuver_agreement: bool = True
+    """The filter takes two gated frames in a row for a maneuver (a step) only when they
+    agree with each other; two disagreeing ones are outliers (a detector's bad frames).
+    False: any two in a row (method ``dct-any-maneuver``)."""
+    disagreement_frames: int = 5
+    """The filter restarts its at-rest model when the two models disagree on this many
+    frames in a row (``GoalFilter``): a heavy-tailed frame pulls the agile model away for a
+    frame or two, a motion keeps it away. 1: on every disagreeing frame (method
+    ``dct-restart-each-frame``)."""
+
+
+@dc.dataclass(kw_only=True)
 class DctTrackerConfig:
     """Our tracker's improvements over the paper's DCT (method ``dct``; ``dct-paper`` ignores
     this section). Each can be switched off, which is what the ablation methods do.
@@ -184,22 +205,6 @@ class DctTrackerConfig:
     A section of its own, beside ``dct:`` (the primitive's own ``DctParams``).
     """
 
-    goal_filter: bool = True
-    """Drive the generator with the constant-velocity SE(3) estimate of the perceived goal,
-    predicted to the present (``dct_drake.goal_filter``), not with the raw goal."""
-    correlated_noise: bool = True
-    """The goal filter estimates the time correlation of the measurement noise
-    (``goal_filter.NoiseCorrelationEstimator``) and averages a target at rest accordingly;
-    False: it treats the noise as white (method ``dct-white-noise-filter``)."""
-    maneuver_agreement: bool = True
-    """The goal filter takes two gated frames in a row for a maneuver (a step) only when
-    they agree with each other; two disagreeing ones are outliers (a detector's bad frames).
-    False: any two in a row (method ``dct-any-maneuver``)."""
-    disagreement_frames: int = 5
-    """The goal filter restarts its at-rest model when the two models disagree on this many
-    frames in a row (``GoalFilter``): a heavy-tailed frame pulls the agile model away for a
-    frame or two, a motion keeps it away. 1: on every disagreeing frame (method
-    ``dct-restart-each-frame``)."""
     feedforward: bool = True
     """Command the control point's own velocity plus ``feedback_gain`` times the remaining
     error; False: the paper's law (the step to the control point in one tick)."""
@@ -416,6 +421,13 @@ class Scenario:
     """The primitive's parameters (``dct_drake.primitive.DctParams``)."""
     dct_tracker: DctTrackerConfig = dc.field(default_factory=DctTrackerConfig)
     perception: PerceptionConfig = dc.field(default_factory=PerceptionConfig)
+    estimator: typing.Optional[str] = None
+    """The goal estimate every method reads (``dct_drake.systems.goal_estimation``):
+    ``filtered`` (the shared SE(3) filter, latency-compensated) or ``raw`` (the held perceived
+    goal). Unset: each method's own (its spec's ``estimator``; ``filtered`` for all but the
+    paper's version, ``dct-paper``, and ``dct-no-filter``). Set (here or ``--estimator``): the
+    same for every method of the trial."""
+    goal_filter: GoalFilterConfig = dc.field(default_factory=GoalFilterConfig)
 
     @property
     def demonstration_path(self) -> Path:
@@ -736,6 +748,12 @@ def _check_method_name(s):
     return None
 
 
+def _check_estimator(s):
+    if s.estimator is not None and s.estimator not in ESTIMATORS:
+        return "estimator", f"{show(s.estimator)} must be one of {', '.join(ESTIMATORS)} or unset"
+    return None
+
+
 def _method_choice(method_names):
     return Choice("method", tuple(sorted(method_names)),
                   "the registered controllers (`dct-drake run --help`)")
@@ -1010,7 +1028,9 @@ SCENARIO_RANGES = [
           why="lag beyond which the time scaling only slows down"),
     Bound("dct_tracker.rotation_weight", 0.0, 10.0, "m/rad",
           why="0: the paper's position-only distance in the rule"),
-    Bound("dct_tracker.disagreement_frames", 1, 300, integer=True,
+    Rule("estimator", _check_estimator, "unset, `filtered` or `raw`",
+         "the goal estimate every method reads"),
+    Bound("goal_filter.disagreement_frames", 1, 300, integer=True,
           why="frames in a row of the goal filter's two models disagreeing; 300 is 10 s "
               "at 30 Hz"),
     Rule("perception", _check_frames_arrive,

@@ -11,8 +11,14 @@ Port names (``TrackingStation.outputs``):
 
 - ``target.X_WT``, ``target.keypoints_W``: the true target, for metrics only;
 - ``goal.X_WGoal_true`` (abstract) and ``goal.X_WGoal_true_vector``: the true grasp goal;
-- ``goal.X_WGoal`` (abstract), ``goal.X_WGoal_vector``, ``goal.keypoints_W``: the goal and
-  keypoints as perceived (ground truth when ``perception.mode`` is ``ground_truth``);
+- ``goal.X_WGoal_measured`` (abstract), ``goal.X_WGoal_measured_vector``,
+  ``goal.keypoints_W_measured``: the goal and keypoints as perceived, held between accepted
+  frames (ground truth when ``perception.mode`` is ``ground_truth``);
+- ``goal.X_WGoal`` (abstract), ``goal.X_WGoal_vector``, ``goal.keypoints_W``: the goal every
+  controller reads, from the goal-estimation stage (``systems.goal_estimation``): filtered and
+  predicted to the present, with keypoints consistent with it, or the measured ones (``raw``);
+- ``goal.V_WGoal``, ``goal.sigma_WGoal``: the filtered goal's twist and standard deviation
+  (only with ``estimator: filtered``);
 - ``goal.velocity_scale``, ``goal.status``, ``goal.gate_counts``: the perception side's ramp
   to rest, its status and the gate's counts (absent with ground truth);
 - ``goal.detection`` (abstract): the last accepted frame as measured, before the box
@@ -31,8 +37,10 @@ from dataclasses import dataclass, field
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role
 
 from dct_drake import models
+from dct_drake.estimators import DEFAULT_ESTIMATOR
 from dct_drake.obstacles import moving_obstacle_motions
 from dct_drake.systems.goal import GraspGoal, box_symmetries
+from dct_drake.systems.goal_estimation import add_goal_estimation
 from dct_drake.systems.obstacles import (
     COUPLED_BODIES,
     MovingObstacleSource,
@@ -54,6 +62,7 @@ from dct_drake.work_cell import WorkCell, add_work_cell
 
 CONTROLLER_INPUTS = {
     "X_WGoal": "goal.X_WGoal",
+    "V_WGoal": "goal.V_WGoal",
     "X_WE": "arm.X_WE",
     "robot_state": "arm.state",
     "keypoints_W": "goal.keypoints_W",
@@ -78,6 +87,8 @@ class TrackingStation:
     """The controlled gripper frame (``grasp_frame``)."""
     target_motion: object
     """The target's ``TargetMotion`` of this attempt (its disturbance times, for metrics)."""
+    estimator: str = DEFAULT_ESTIMATOR
+    """The goal estimate the controllers read (``goal.X_WGoal``): filtered or raw."""
     collision_ids: tuple = field(default=((), ()))
     """(arm geometries, environment geometries) of the plant's proximity role."""
 
@@ -130,9 +141,9 @@ def _add_perception(builder, scenario, plant, gen3, outputs, target, true_goal, 
         builder.Connect(target.GetOutputPort("X_WT"), relabel.GetInputPort("X_WT"))
         builder.Connect(target.GetOutputPort("keypoints_W"), relabel.GetInputPort("keypoints_W"))
         builder.Connect(gripper_pose, relabel.GetInputPort("X_WE"))
-        outputs["goal.X_WGoal"] = true_goal.GetOutputPort("X_WGoal")
-        outputs["goal.X_WGoal_vector"] = true_goal.GetOutputPort("X_WGoal_vector")
-        outputs["goal.keypoints_W"] = relabel.get_output_port()
+        outputs["goal.X_WGoal_measured"] = true_goal.GetOutputPort("X_WGoal")
+        outputs["goal.X_WGoal_measured_vector"] = true_goal.GetOutputPort("X_WGoal_vector")
+        outputs["goal.keypoints_W_measured"] = relabel.get_output_port()
         return
     p_TK = target.motion.p_TK
     if config.mode == "rendered":
@@ -176,9 +187,9 @@ def _add_perception(builder, scenario, plant, gen3, outputs, target, true_goal, 
     builder.Connect(frames, estimator.GetInputPort("frame"))
     goal = builder.AddNamedSystem("perceived_goal", GraspGoal(X_TG=X_TG))
     builder.Connect(estimator.GetOutputPort("X_WT"), goal.GetInputPort("X_WT"))
-    outputs["goal.X_WGoal"] = goal.GetOutputPort("X_WGoal")
-    outputs["goal.X_WGoal_vector"] = goal.GetOutputPort("X_WGoal_vector")
-    outputs["goal.keypoints_W"] = estimator.GetOutputPort("keypoints_W")
+    outputs["goal.X_WGoal_measured"] = goal.GetOutputPort("X_WGoal")
+    outputs["goal.X_WGoal_measured_vector"] = goal.GetOutputPort("X_WGoal_vector")
+    outputs["goal.keypoints_W_measured"] = estimator.GetOutputPort("keypoints_W")
     outputs["goal.velocity_scale"] = estimator.GetOutputPort("velocity_scale")
     outputs["goal.status"] = estimator.GetOutputPort("status")
     outputs["goal.gate_counts"] = estimator.GetOutputPort("gate_counts")
@@ -247,10 +258,34 @@ def _add_monitors(builder, scenario, station, target, moving_source):
     outputs["monitor.penetration"] = collisions.get_output_port()
 
 
-def make_tracking_station(builder, scenario, *, seed=None) -> TrackingStation:
+def _add_goal_estimation(builder, scenario, outputs, *, estimator, goal_filter, p_TK):
+    estimation = add_goal_estimation(
+        builder, estimator=estimator, goal_filter_config=goal_filter,
+        perception=scenario.perception, control_rate_hz=scenario.control_rate_hz,
+        X_WGoal=outputs["goal.X_WGoal_measured"],
+        X_WGoal_vector=outputs["goal.X_WGoal_measured_vector"],
+        keypoints_W=outputs["goal.keypoints_W_measured"],
+        X_TG=scenario.grasp_offset.GetDeterministicValue(),
+        p_TK=p_TK)
+    outputs["goal.X_WGoal"] = estimation.X_WGoal
+    outputs["goal.X_WGoal_vector"] = estimation.X_WGoal_vector
+    outputs["goal.keypoints_W"] = estimation.keypoints_W
+    if estimation.V_WGoal is not None:
+        outputs["goal.V_WGoal"] = estimation.V_WGoal
+        outputs["goal.sigma_WGoal"] = estimation.sigma_WGoal
+
+
+def make_tracking_station(builder, scenario, *, seed=None, estimator=None,
+                          goal_filter=None) -> TrackingStation:
     """Adds the station of ``scenario`` (attempt ``seed``, default the scenario's: it drives
-    every random stream) to ``builder``; returns its ports."""
+    every random stream) to ``builder``; returns its ports.
+
+    ``estimator`` (``filtered`` or ``raw``) and ``goal_filter`` (a ``GoalFilterConfig``)
+    choose the goal estimate the controllers read; default: the scenario's (``filtered`` when
+    it sets none)."""
     seed = scenario.seed if seed is None else int(seed)
+    estimator = estimator or scenario.estimator or DEFAULT_ESTIMATOR
+    goal_filter = scenario.goal_filter if goal_filter is None else goal_filter
     cell = add_work_cell(builder, scenario)
     plant, scene_graph, gen3 = cell.plant, cell.scene_graph, cell.model_instance
     frame_E = plant.GetFrameByName(models.GRASP_FRAME, gen3)
@@ -298,8 +333,11 @@ def make_tracking_station(builder, scenario, *, seed=None) -> TrackingStation:
         work_cell=cell,
         frame_E=frame_E,
         target_motion=motion,
+        estimator=estimator,
     )
     _add_perception(builder, scenario, plant, gen3, outputs, target, goal, seed=seed)
+    _add_goal_estimation(builder, scenario, outputs, estimator=estimator,
+                         goal_filter=goal_filter, p_TK=motion.p_TK)
     _add_monitors(builder, scenario, station, target, moving_source)
     return station
 

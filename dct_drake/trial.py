@@ -37,6 +37,8 @@ class TrialResult:
     camera_frames: list = None
     """[(name, image (H, W, 3) uint8)]: frames the rendered camera kept, detection drawn
     (``systems.rendered_camera``); None with the other perception modes."""
+    estimator: str = ""
+    """The goal estimate the controller read: ``filtered`` or ``raw``."""
 
 
 def _series(tracking, context):
@@ -129,6 +131,7 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
         convergence=_convergence(scenario, series,
                                  tracking.station.target_motion.last_disturbance_time),
         camera_frames=_camera_frames(tracking, context),
+        estimator=tracking.station.estimator,
     )
 
 
@@ -198,6 +201,7 @@ def write_trial_outputs(result, out_dir, *, plots=True):
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = result.metrics.to_dict()
+    metrics["estimator"] = result.estimator
     if result.safety is not None:
         metrics["safety"] = result.safety
     if result.convergence is not None:

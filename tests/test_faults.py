@@ -204,8 +204,8 @@ def test_a_cell_through_the_engine_is_the_trial_run_alone(tmp_path):
     m, safety = result.metrics, result.safety
     alone = {
         "method": "pbvs", "axis": "dropout_rate", "level": 0.25, "scenario": scenario.name,
-        "plant": "kinematic", "seed": 3, "error": "", "traceback": "",
-        "success": m.success, "settled": m.settled, "position_error_mm": m.position_error_mm,
+        "plant": "kinematic", "estimator": result.estimator, "seed": 3, "error": "",
+        "traceback": "", "success": m.success, "settled": m.settled, "position_error_mm": m.position_error_mm,
         "collision": m.collision, "target_lost": m.target_lost,
         **{key: safety[key] for key in faults.SAFETY_KEYS},
         "nan_logged": int(sum(np.sum(~np.isfinite(v)) for v in result.series.values())),

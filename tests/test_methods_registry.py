@@ -62,11 +62,18 @@ OLD_CATEGORIES = {
 }
 """``sweep.plan.METHOD_CATEGORIES`` before the registry."""
 
-OLD_TRACKER_OVERRIDES = {
-    "dct-no-filter": dict(goal_filter=False),
+FILTER_OVERRIDES = {
     "dct-white-noise-filter": dict(correlated_noise=False),
     "dct-any-maneuver": dict(maneuver_agreement=False),
     "dct-restart-each-frame": dict(disagreement_frames=1),
+}
+"""The filter ablations: the shared goal filter's ``goal_filter`` section."""
+
+RAW_GOAL_METHODS = ("dct-paper", "dct-keypoint-paper", "dct-classic-forcing",
+                    "dct-no-timescale", "dmp-goal-switch", "dct-no-filter")
+"""The methods whose spec reads the raw goal (the paper's version and dct-no-filter)."""
+
+OLD_TRACKER_OVERRIDES = {
     "dct-no-feedforward": dict(feedforward=False),
     "dct-fixed-eta": dict(time_optimal=False),
     "dct-no-coupling": dict(obstacle_coupling=False),
@@ -122,6 +129,12 @@ def test_overlay_ablations_are_the_old_overrides(file):
         changed = spec.scenario_for(scenario)
         assert changed == expected and changed != scenario, name
         assert changed.dct_tracker == dc.replace(scenario.dct_tracker, **overrides), name
+    for name, overrides in FILTER_OVERRIDES.items():
+        spec = METHODS[name]
+        assert spec.resolve_factory() is make_dct_controller, name
+        changed = spec.scenario_for(scenario)
+        assert changed == dc.replace(
+            scenario, goal_filter=dc.replace(scenario.goal_filter, **overrides)), name
     for name, overrides in OLD_PRIMITIVE_OVERRIDES.items():
         spec = METHODS[name]
         assert spec.resolve_factory() is make_dct_paper_controller, name

@@ -62,6 +62,7 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
     }
     for row in rows:
         assert row["error"] == ""
+        assert row["estimator"] == METHODS[row["method"]].estimator, row["method"]
         assert float(row["sim_duration_s"]) == pytest.approx(1.0, abs=0.02)
         for column in header:
             if column in ("error", "duration_s", "min_obstacle_distance_m"):

@@ -9,8 +9,11 @@ Every method's factory takes a ``MethodInputs`` and returns a Diagram with
   ``commanded_velocity`` (the joint velocities commanded, rad/s).
 
 Optional inputs, connected when a method declares them: ``velocity_scale`` (the perception
-side's [0, 1] factor that ramps the arm to rest when the target is lost) and ``keypoints_W``
-(the target's measured keypoints in world, 3n, NaN where unmeasured). Further outputs are
+side's [0, 1] factor that ramps the arm to rest when the target is lost), ``keypoints_W``
+(the target's keypoints in world, 3n, NaN where unknown, consistent with ``X_WGoal``) and,
+with the filtered goal (``MethodInputs.estimator``), ``V_WGoal`` (the goal's twist [w; v],
+rad/s and m/s, world). Every method reads its goal from the same estimation stage
+(``dct_drake.systems.goal_estimation``). Further outputs are
 method-specific (e.g. ``control_point`` for ours).
 
 Methods are data (``registry``): a ``MethodSpec`` names a factory, a category and a scenario
@@ -20,6 +23,8 @@ named by its import string (``package.module:factory``) or an entry point of gro
 """
 
 from dataclasses import dataclass
+
+from dct_drake.estimators import DEFAULT_ESTIMATOR
 
 from dct_drake.methods.registry import (
     ENTRY_POINT_GROUP,
@@ -43,6 +48,9 @@ class MethodInputs:
     plant: object
     model_instance: object
     frame_E: object
+    estimator: str = DEFAULT_ESTIMATOR
+    """The goal estimate the ``X_WGoal`` input carries (``filtered``: then ``V_WGoal`` is the
+    goal's estimated twist; ``raw``: no twist is given, a method estimates it or not)."""
 
 
 __all__ = [

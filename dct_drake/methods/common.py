@@ -1,7 +1,9 @@
-"""Pieces every method shares: the differential-IK commander and its joint interpolator."""
+"""Pieces every method shares: the goal's twist, the differential-IK commander and its joint
+interpolator."""
 
 from dct_drake.models import CAMERA_COLOR_FRAME
 from dct_drake.safety import TrackingModel
+from dct_drake.systems.baselines import GoalVelocityEstimator
 from dct_drake.systems.diff_ik import DifferentialIkCommander, make_joint_interpolator
 from dct_drake.work_cell import PD_GAINS
 
@@ -12,6 +14,27 @@ cap, which this bound alone does not (joint 2 overshoots by up to 9 %)."""
 
 POSITION_MARGIN_RAD = 0.1
 """Inside this distance of a position limit the speed toward it ramps down (rad)."""
+
+
+RAW_GOAL_VELOCITY_ALPHA = 0.3
+"""With the raw goal (``estimator: raw``, the ablation) a baseline differentiates it itself: an
+alpha-beta filter of this position gain on the held goal at the control rate
+(``GoalVelocityEstimator``; beta = alpha^2 / (2 - alpha) = 0.053). Of 0.1, 0.2 and 0.3, 0.3
+lagged the mixed scenario's 0.5 Hz sine least (marker camera, before the shared estimator)."""
+
+
+def connect_goal_velocity(builder, inputs, destination):
+    """Feeds ``destination`` (an input port of a subsystem in ``builder``) the goal's twist
+    [w; v]: with the filtered goal the shared estimate, exported as input ``V_WGoal``; with the
+    raw goal the alpha-beta estimate of the goal samples (``RAW_GOAL_VELOCITY_ALPHA``), made
+    here from the controller's ``X_WGoal`` input (export it first)."""
+    if inputs.estimator == "filtered":
+        builder.ExportInput(destination, "V_WGoal")
+        return
+    estimator = builder.AddNamedSystem("goal_velocity_estimator", GoalVelocityEstimator(
+        period_s=1.0 / inputs.scenario.control_rate_hz, alpha=RAW_GOAL_VELOCITY_ALPHA))
+    builder.ConnectInput("X_WGoal", estimator.GetInputPort("X_WGoal"))
+    builder.Connect(estimator.GetOutputPort("V_WGoal"), destination)
 
 
 def tracking_model(inputs):

@@ -7,14 +7,17 @@ Two generations:
   tick: gain 1/dt).
 - ``dct`` / ``dct-keypoint`` (the default): the same primitive and rule, with the
   improvements of the scenario's ``dct_tracker:`` section (``scenario.DctTrackerConfig``):
-  the goal estimated by a constant-velocity SE(3) filter predicted to the present, eta
-  chosen per tick for the joint speed cap, the control point's velocity as a feed-forward
-  with a finite feedback gain, and optionally the weighted SE(3) rule.
+  eta chosen per tick for the joint speed cap, the control point's velocity as a
+  feed-forward with a finite feedback gain, the goal's estimated twist driving the
+  generator, and optionally the weighted SE(3) rule. The goal and its twist come from the
+  estimation stage every method shares (``dct_drake.systems.goal_estimation``); the paper's
+  version reads the raw goal.
 
 The ablations are not factories of their own but these factories with a scenario overlay
-(``dct_drake.methods.registry``): ``dct-no-filter``, ``dct-no-feedforward`` and
-``dct-fixed-eta`` switch one of the improvements off each (``dct-white-noise-filter``,
-``dct-any-maneuver`` and ``dct-restart-each-frame`` one part of the filter's noise model);
+(``dct_drake.methods.registry``): ``dct-no-filter`` (the raw goal), ``dct-no-feedforward``
+and ``dct-fixed-eta`` switch one of the improvements off each (``dct-white-noise-filter``,
+``dct-any-maneuver`` and ``dct-restart-each-frame`` one part of the shared filter's noise
+model);
 ``dct-se3-rule`` turns the weighted SE(3) rule on (the default keeps the paper's position rule,
 which measured better) and ``dct-ff-rate-limit`` the feed-forward's rate limit (a candidate
 measured on too few trials to be the default); ``dct-classic-forcing`` and
@@ -22,7 +25,6 @@ measured on too few trials to be the default); ``dct-classic-forcing`` and
 """
 
 import dataclasses
-import functools
 
 import numpy as np
 
@@ -30,7 +32,6 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dct_drake.demos import load_demonstration
-from dct_drake.goal_filter import GoalFilter, latest_capture_time
 from dct_drake.methods.common import add_diff_ik, camera_in_gripper, export_diff_ik
 from dct_drake.primitive import DctPrimitive
 from dct_drake.systems.control_laws import (
@@ -42,7 +43,6 @@ from dct_drake.systems.control_laws import (
 from dct_drake.systems.dct import (
     ConstraintPointSelectorSystem,
     DctGenerator,
-    GoalFilterSystem,
     GoalSwitchingDmp,
     TimeScaledDctTracker,
 )
@@ -124,28 +124,6 @@ def make_dct_keypoint_paper_controller(inputs):
     return _make(inputs, fit_scenario_primitive(scenario), eta=scenario.dct.eta, law="keypoint")
 
 
-def goal_capture_time(scenario):
-    """t -> capture time of the newest goal the controller can see at tick t: the camera's
-    schedule (frames at the frame rate, delivered after the latency, read by the estimator
-    one control tick later), or t itself with ground-truth perception."""
-    perception = scenario.perception
-    if perception.mode == "ground_truth":
-        return None
-    period = 1.0 / scenario.control_rate_hz
-    return lambda t: latest_capture_time(
-        t, frame_rate_hz=perception.frame_rate_hz, latency_s=perception.latency_s,
-        delay_s=period,
-    )
-
-
-def goal_filter_factory(config):
-    """A no-argument callable making the ``GoalFilter`` of a ``dct_tracker:`` section."""
-    return functools.partial(
-        GoalFilter, correlated_noise=config.correlated_noise,
-        maneuver_agreement=config.maneuver_agreement,
-        disagreement_frames=config.disagreement_frames)
-
-
 def _make_tracker(inputs, *, law="pose"):
     """Our tracker, with the scenario's ``dct_tracker:`` settings."""
     scenario = inputs.scenario
@@ -173,22 +151,13 @@ def _make_tracker(inputs, *, law="pose"):
             max_lag_m=config.max_lag_m,
         ),
     )
-    if config.goal_filter:
-        goal = builder.AddNamedSystem(
-            "goal_filter",
-            GoalFilterSystem(
-                period_s=period, capture_time=goal_capture_time(scenario),
-                make_filter=goal_filter_factory(config),
-            ),
-        )
-        builder.Connect(goal.GetOutputPort("X_WGoal_filtered"), tracker.GetInputPort("X_WGoal"))
-        builder.Connect(goal.GetOutputPort("V_WGoal"), tracker.GetInputPort("V_WGoal"))
-        goal_input = goal.GetInputPort("X_WGoal")
+    if inputs.estimator == "filtered":
+        builder.ExportInput(tracker.GetInputPort("V_WGoal"), "V_WGoal")
     else:
         # The raw goal; no estimate of its motion either.
         zero = builder.AddNamedSystem("zero_goal_velocity", ConstantVectorSource(np.zeros(6)))
         builder.Connect(zero.get_output_port(), tracker.GetInputPort("V_WGoal"))
-        goal_input = tracker.GetInputPort("X_WGoal")
+    goal_input = tracker.GetInputPort("X_WGoal")
     # A gain above the control rate would overshoot the control point within a tick.
     gain = min(config.feedback_gain, 1.0 / period) if config.feedforward else None
     if law == "pose":

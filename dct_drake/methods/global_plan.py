@@ -29,8 +29,8 @@ The trajectory is sent as ``desired_state`` directly (no differential IK: that w
 follow the planned, collision-checked joint path), with ``commanded_velocity`` its
 derivative, on a path clock that the shared tracking governor (``dct_drake.safety``) slows
 when it predicts the PD-tracked arm would overshoot the cap (a replan starts from rest while
-the arm still moves). The goal is predicted at constant velocity (alpha-beta estimate, as
-pbvs-ff) over the previous plan's planning-plus-execution time, at most ``MAX_PREDICTION_S``.
+the arm still moves). The goal is predicted at constant velocity (the shared estimate's twist,
+as pbvs-ff) over the previous plan's planning-plus-execution time, at most ``MAX_PREDICTION_S``.
 
 Planning time is charged in simulated time, as the real robot waits for its planner: the arm
 holds still (zero velocity, at its commanded position) for ``PlanningWork.charged_s``, a fixed
@@ -72,7 +72,7 @@ from dct_drake.methods.common import MAX_JOINT_ACCELERATION
 from dct_drake.obstacles import is_moving
 from dct_drake.systems.sensing import vector_to_pose
 from dct_drake.poses import rotation_matrix_from_vector
-from dct_drake.systems.baselines import GoalVelocityEstimator, pose_error_twist
+from dct_drake.systems.baselines import pose_error_twist
 from dct_drake.systems.shared_state import Shared, declare_scratch_plant_context
 
 CLEARANCE_M = 0.01
@@ -90,7 +90,6 @@ REPLAN_ANGLE_RAD = np.deg2rad(10.0)
 ARRIVAL_DISTANCE_M = 0.005
 ARRIVAL_ANGLE_RAD = np.deg2rad(1.0)
 MAX_PREDICTION_S = 1.0
-FILTER_ALPHA = 0.3
 MIN_SEGMENT_S = 0.05
 # Peaks of the minimum-jerk blend's first and second derivatives: max d/dtau and
 # max d^2/dtau^2 of 10 tau^3 - 15 tau^4 + 6 tau^5 (at tau = 1/2 and 1/2 -+ sqrt(3)/6).
@@ -617,15 +616,12 @@ class GlobalPlanController(LeafSystem):
 def make_plan_controller_diagram(inputs, *, name, controller_class, planner):
     """The plan-execute-replan controller ``controller_class`` (a ``GlobalPlanController``)
     on ``planner``, behind the goal-velocity estimator, with the method ports exported."""
-    from dct_drake.methods.common import tracking_model
+    from dct_drake.methods.common import connect_goal_velocity, tracking_model
 
     scenario = inputs.scenario
     period = 1.0 / scenario.control_rate_hz
     plant = inputs.plant
     builder = DiagramBuilder()
-    estimator = builder.AddNamedSystem(
-        "goal_velocity_estimator", GoalVelocityEstimator(period_s=period, alpha=FILTER_ALPHA)
-    )
     controller = builder.AddNamedSystem(
         name,
         controller_class(
@@ -638,8 +634,7 @@ def make_plan_controller_diagram(inputs, *, name, controller_class, planner):
         ),
     )
     builder.ExportInput(controller.GetInputPort("X_WGoal"), "X_WGoal")
-    builder.ConnectInput("X_WGoal", estimator.GetInputPort("X_WGoal"))
-    builder.Connect(estimator.GetOutputPort("V_WGoal"), controller.GetInputPort("V_WGoal"))
+    connect_goal_velocity(builder, inputs, controller.GetInputPort("V_WGoal"))
     builder.ExportInput(controller.GetInputPort("X_WE"), "X_WE")
     builder.ExportInput(controller.GetInputPort("robot_state"), "robot_state")
     builder.ExportInput(controller.GetInputPort("velocity_scale"), "velocity_scale")

@@ -5,9 +5,11 @@ pose, saturated to the Gen3's Cartesian limits (0.5 m/s, 1.74 rad/s) by the rule
 shares (``dct_drake.saturation``: one common scale on the whole twist), then the shared
 differential-IK commander (joint speed cap, position limits, control rate).
 
-``pbvs-ff``: the same plus the goal's twist estimated by an alpha-beta filter on the goal
-samples at the control rate (``GoalVelocityEstimator``): the textbook fix for a moving target,
-which removes the proportional law's steady lag ``v_target / lambda``.
+``pbvs-ff``: the same plus the goal's twist as feed-forward: the textbook fix for a moving
+target, which removes the proportional law's steady lag ``v_target / lambda``. The twist is
+the shared goal estimate's (``dct_drake.systems.goal_estimation``); with the raw goal
+(``estimator: raw``) an alpha-beta filter of the goal samples
+(``common.connect_goal_velocity``).
 
 Parameters, tuned once on a static and on the mixed-disturbance scenario and fixed for every
 trial:
@@ -15,39 +17,29 @@ trial:
 - ``GAIN = 4.0`` 1/s (lambda): the largest of 2, 3, 4, 5 and 8 with no overshoot/oscillation
   event on the mixed scenario (5 and 8 had one); over most of the approach the joint speed
   cap, not lambda, sets the speed.
-- ``FILTER_ALPHA = 0.3`` (pbvs-ff), with beta = alpha^2 / (2 - alpha) = 0.053
-  (Benedict-Bordner): of 0.1, 0.2 and 0.3, it lagged the 0.5 Hz sine least (mean error in
-  3.5-5 s of the mixed scenario 2.0 mm against 6.7 mm with 0.1, at lambda 3). The price: a
-  3 cm step in the goal kicks the velocity estimate by beta / dt * 3 cm = 0.16 m/s.
+- with the raw goal, the alpha-beta gain ``common.RAW_GOAL_VELOCITY_ALPHA = 0.3``: of 0.1,
+  0.2 and 0.3, it lagged the 0.5 Hz sine least (mean error in 3.5-5 s of the mixed scenario
+  2.0 mm against 6.7 mm with 0.1, at lambda 3). The price: a 3 cm step in the goal kicks the
+  velocity estimate by beta / dt * 3 cm = 0.16 m/s.
 """
 
 from pydrake.systems.framework import DiagramBuilder
 
-from dct_drake.methods.common import add_diff_ik, export_diff_ik
-from dct_drake.systems.baselines import GoalVelocityEstimator, PbvsController
+from dct_drake.methods.common import add_diff_ik, connect_goal_velocity, export_diff_ik
+from dct_drake.systems.baselines import PbvsController
 
 GAIN = 4.0
 """lambda (1/s) of both PBVS variants."""
-FILTER_ALPHA = 0.3
-"""Alpha-beta filter position gain of pbvs-ff's goal-velocity estimate."""
 
 
 def _make(inputs, *, feedforward):
-    period = 1.0 / inputs.scenario.control_rate_hz
     builder = DiagramBuilder()
     law = builder.AddNamedSystem("pbvs", PbvsController(gain=GAIN))
     diff_ik = add_diff_ik(builder, inputs)
     builder.ExportInput(law.GetInputPort("X_WGoal"), "X_WGoal")
     builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
     if feedforward:
-        estimator = builder.AddNamedSystem(
-            "goal_velocity_estimator",
-            GoalVelocityEstimator(period_s=period, alpha=FILTER_ALPHA),
-        )
-        builder.ConnectInput("X_WGoal", estimator.GetInputPort("X_WGoal"))
-        builder.Connect(
-            estimator.GetOutputPort("V_WGoal"), law.GetInputPort("V_WGoal_feedforward")
-        )
+        connect_goal_velocity(builder, inputs, law.GetInputPort("V_WGoal_feedforward"))
     builder.Connect(law.get_output_port(), diff_ik.GetInputPort("V_WE_desired"))
     export_diff_ik(builder, diff_ik)
     diagram = builder.Build()

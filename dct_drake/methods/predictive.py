@@ -1,7 +1,8 @@
 """Predictive baseline (``predictive``), the TSCTO category: short-horizon trajectory QP.
 
-Each control tick the goal's twist is estimated from its samples (alpha-beta filter,
-``GoalVelocityEstimator``), the goal is predicted at constant velocity over the horizon, and
+Each control tick the goal's twist is taken from the shared goal estimate
+(``dct_drake.systems.goal_estimation``; with the raw goal, an alpha-beta filter of its samples,
+``common.connect_goal_velocity``), the goal is predicted at constant velocity over the horizon, and
 ``HorizonQp`` (a Drake ``MathematicalProgram`` solved by Clarabel) plans the grasp frame's
 twists over the horizon under per-component velocity and acceleration bounds, tracking the
 predicted goal in position and orientation (the residual linearised as
@@ -13,7 +14,6 @@ Parameters, tuned once and fixed for every trial:
   smoothness weight 0.02 (on |V_k - V_{k-1}|^2, against |e_k|^2 in m and rad);
 - bounds per component: 0.5 m/s, 1.74 rad/s (the Gen3's Cartesian limits), 2 m/s^2,
   6 rad/s^2, the first step's against the previous command over one control period;
-- ``FILTER_ALPHA = 0.3`` (as pbvs-ff).
 
 Smoothness 0.05 and 0.1 and terminal weight 1 changed the mixed scenario's settling time by
 under 0.01 s.
@@ -23,8 +23,8 @@ A solve takes about 0.6 ms (median) on this machine.
 
 from pydrake.systems.framework import DiagramBuilder
 
-from dct_drake.methods.common import add_diff_ik, export_diff_ik
-from dct_drake.systems.baselines import GoalVelocityEstimator, HorizonQp, PredictiveController
+from dct_drake.methods.common import add_diff_ik, connect_goal_velocity, export_diff_ik
+from dct_drake.systems.baselines import HorizonQp, PredictiveController
 
 NUM_STEPS = 10
 STEP_S = 0.05
@@ -34,7 +34,6 @@ MAX_LINEAR_ACCELERATION = 2.0
 """m/s^2, per component."""
 MAX_ANGULAR_ACCELERATION = 6.0
 """rad/s^2, per component."""
-FILTER_ALPHA = 0.3
 
 
 def make_horizon_qp(period_s, qp_class=HorizonQp):
@@ -64,17 +63,12 @@ def make_predictive_diagram(inputs, law, *, name):
     the goal-velocity estimator feeding it, the shared differential-IK commander after it.
     A ``q_commanded`` input of the law is fed the joint interpolator's output, and a
     ``moving_obstacle_poses`` input is exported (the tracking diagram connects it)."""
-    period = 1.0 / inputs.scenario.control_rate_hz
     builder = DiagramBuilder()
-    estimator = builder.AddNamedSystem(
-        "goal_velocity_estimator", GoalVelocityEstimator(period_s=period, alpha=FILTER_ALPHA)
-    )
     builder.AddNamedSystem(name, law)
     diff_ik = add_diff_ik(builder, inputs)
     builder.ExportInput(law.GetInputPort("X_WGoal"), "X_WGoal")
-    builder.ConnectInput("X_WGoal", estimator.GetInputPort("X_WGoal"))
     builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
-    builder.Connect(estimator.GetOutputPort("V_WGoal"), law.GetInputPort("V_WGoal"))
+    connect_goal_velocity(builder, inputs, law.GetInputPort("V_WGoal"))
     if law.HasInputPort("q_commanded"):
         builder.Connect(builder.GetSubsystemByName("joint_interpolator").get_output_port(),
                         law.GetInputPort("q_commanded"))

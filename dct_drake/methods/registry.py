@@ -28,6 +28,8 @@ import os
 import sys
 import warnings
 
+from dct_drake.estimators import DEFAULT_ESTIMATOR, ESTIMATORS
+
 ENTRY_POINT_GROUP = "dct_drake.methods"
 """The importlib.metadata entry-point group through which other packages add methods."""
 
@@ -57,6 +59,9 @@ class MethodSpec:
     category: str = OTHER
     overlay: collections.abc.Mapping = dc.field(default_factory=dict, hash=False)
     description: str = ""
+    estimator: str = DEFAULT_ESTIMATOR
+    """The goal estimate the method reads unless the trial sets one for every method
+    (scenario field ``estimator``, ``--estimator``): one of ``estimators.ESTIMATORS``."""
 
     def __post_init__(self):
         name = self.name
@@ -71,6 +76,9 @@ class MethodSpec:
                               "callable nor an import string 'package.module:attribute'")
         if not isinstance(self.category, str) or not self.category:
             raise MethodError(f"method {name!r}: category must be a non-empty string")
+        if self.estimator not in ESTIMATORS:
+            raise MethodError(f"method {name!r}: estimator {self.estimator!r} is not one of "
+                              f"{', '.join(ESTIMATORS)}")
         # A plain copy: the spec must not change with the caller's dict.
         object.__setattr__(self, "overlay", _check_overlay(name, self.overlay))
 
@@ -83,6 +91,11 @@ class MethodSpec:
             raise MethodError(f"method {self.name!r}: factory {self.factory!r} is a "
                               f"{type(factory).__name__}, not callable")
         return factory
+
+    def estimator_for(self, scenario):
+        """The goal estimate this method reads in ``scenario``: the scenario's ``estimator``
+        when set (the same for every method of the trial), else the spec's."""
+        return scenario.estimator or self.estimator
 
     def scenario_for(self, scenario):
         """``scenario`` with the overlay applied (the same object when there is none)."""
@@ -203,9 +216,10 @@ SE3_RULE_WEIGHT = 0.1
 """Length scale (m/rad) of ``dct-se3-rule``'s orientation term."""
 
 
-def _ablation(name, overlay, description, *, factory=_DCT_TRACKER, category="ablation"):
+def _ablation(name, overlay, description, *, factory=_DCT_TRACKER, category="ablation",
+              estimator=DEFAULT_ESTIMATOR):
     return MethodSpec(name=name, factory=factory, category=category, overlay=overlay,
-                      description=description)
+                      description=description, estimator=estimator)
 
 
 BUILTIN_METHODS = (
@@ -215,24 +229,25 @@ BUILTIN_METHODS = (
                category="ours", description="Ours with the keypoint law, the same improvements."),
     _ablation("dct-classic-forcing", {"dct": {"forcing": "classic"}},
               "dct-paper with the classic multiplicative forcing f = shape * s * (d - x0).",
-              factory=_DCT_PAPER),
+              factory=_DCT_PAPER, estimator="raw"),
     _ablation("dct-no-timescale", {"dct": {"eta": 1.0}},
-              "dct-paper with the demonstration's own timing (eta = 1).", factory=_DCT_PAPER),
+              "dct-paper with the demonstration's own timing (eta = 1).", factory=_DCT_PAPER,
+              estimator="raw"),
     MethodSpec(name="dmp-goal-switch", factory=_dct("make_dmp_goal_switch_controller"),
-               category="ablation", description=(
+               category="ablation", estimator="raw", description=(
                    "The classic DMP integrated online with the goal switched every tick.")),
     MethodSpec(name="dct-paper", factory=_DCT_PAPER, category="ours (paper's version)",
-               description="The paper's method with the scenario's parameters."),
+               estimator="raw",
+               description="The paper's method with the scenario's parameters, on the raw goal."),
     MethodSpec(name="dct-keypoint-paper", factory=_dct("make_dct_keypoint_paper_controller"),
-               category="ours (paper's version)",
-               description="The paper's method with its keypoint law."),
-    _ablation("dct-no-filter", {"dct_tracker": {"goal_filter": False}},
-              "dct driven by the raw perceived goal."),
-    _ablation("dct-white-noise-filter", {"dct_tracker": {"correlated_noise": False}},
+               category="ours (paper's version)", estimator="raw",
+               description="The paper's method with its keypoint law, on the raw goal."),
+    _ablation("dct-no-filter", {}, "dct driven by the raw perceived goal.", estimator="raw"),
+    _ablation("dct-white-noise-filter", {"goal_filter": {"correlated_noise": False}},
               "dct with the goal filter treating the measurement noise as white."),
-    _ablation("dct-any-maneuver", {"dct_tracker": {"maneuver_agreement": False}},
+    _ablation("dct-any-maneuver", {"goal_filter": {"maneuver_agreement": False}},
               "dct with the goal filter taking any two gated frames in a row for a maneuver."),
-    _ablation("dct-restart-each-frame", {"dct_tracker": {"disagreement_frames": 1}},
+    _ablation("dct-restart-each-frame", {"goal_filter": {"disagreement_frames": 1}},
               "dct with the goal filter restarting its at-rest model on every disagreeing "
               "frame."),
     _ablation("dct-no-feedforward", {"dct_tracker": {"feedforward": False}},

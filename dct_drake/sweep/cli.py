@@ -4,6 +4,7 @@ import argparse
 from pathlib import Path
 import sys
 
+from dct_drake.estimators import ESTIMATORS
 from dct_drake.methods import PAPER_METHODS
 from dct_drake.suite import SuiteError, default_suite_path, load_suite
 from dct_drake.sweep.executors import EXECUTORS, make_executor
@@ -86,6 +87,11 @@ def add_bench_arguments(parser):
         help="override every scenario's perception.profile (detector error model)",
     )
     parser.add_argument(
+        "--estimator", choices=ESTIMATORS, default=None,
+        help="the goal estimate every method reads: the shared filter or the raw perceived "
+        "goal (default: each method's own, filtered for all but dct-paper and dct-no-filter)",
+    )
+    parser.add_argument(
         "--reference", default=None, metavar="METHOD",
         help="also write an ablation table: every other method against METHOD, paired by trial",
     )
@@ -94,7 +100,8 @@ def add_bench_arguments(parser):
 
 def trial_variant(args):
     """The variant (``variants``) the command line applies to every trial: the arm model of
-    ``--plant``, then the perception profile of ``--profile``."""
+    ``--plant``, the perception profile of ``--profile``, then the goal estimate of
+    ``--estimator``."""
     variant = []
     # ``--plant`` (the arm model) is defined by the run/bench front end when present.
     plant = getattr(args, "plant", None)
@@ -103,6 +110,9 @@ def trial_variant(args):
     profile = getattr(args, "profile", None)
     if profile is not None:
         variant.append(("profile", profile))
+    estimator = getattr(args, "estimator", None)
+    if estimator is not None:
+        variant.append(("estimator", estimator))
     return tuple(variant)
 
 

@@ -20,7 +20,8 @@ from dct_drake.metrics import METRICS_VERSION
 from dct_drake.validation import InputError
 from dct_drake.sweep.variants import variant_json, variant_label
 
-ROW_KEYS = ("scenario", "category", "method", "attempt", "seed", "wall_time_s", "error")
+ROW_KEYS = ("scenario", "category", "method", "estimator", "attempt", "seed", "wall_time_s",
+            "error")
 """The leading columns of results.csv; the metric columns follow."""
 
 
@@ -115,7 +116,8 @@ def record_to_row(record):
     """A results.csv row (dict) of a trial record. A trial that raised has ``success`` False
     and empty metrics; an unsettled one an empty ``duration_s``; a metric the record lacks
     (written by an older version) is None."""
-    row = {key: record[key] for key in ROW_KEYS}
+    # A record of before the shared estimator has none: "" (the method's own then).
+    row = {key: record.get(key, "") if key == "estimator" else record[key] for key in ROW_KEYS}
     metrics = dict(record["metrics"] or {})
     xyz = metrics.pop("position_error_xyz_mm", None) or [None] * 3
     for axis, value in zip("xyz", xyz):
@@ -148,7 +150,7 @@ def write_results_csv(path, rows):
     write_table(path, rows, columns=list(ROW_KEYS) + metric_columns())
 
 
-_TEXT_COLUMNS = ("scenario", "category", "method", "error")
+_TEXT_COLUMNS = ("scenario", "category", "method", "estimator", "error")
 
 
 def _parse_cell(text):

@@ -151,6 +151,7 @@ def run_trial_task(task):
         scenario = apply_variant(scenario, task.variant)
         record["plant"] = scenario.robot.plant
         result = trial.simulate_trial(scenario, task.method, seed=task.seed)
+        record["estimator"] = result.estimator
         record["metrics"] = result.metrics.to_dict()
         record["perception_counts"] = result.perception_counts
         record.update(trial_extras(result))

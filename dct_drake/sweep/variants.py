@@ -9,7 +9,9 @@ step is ``(kind, *arguments)``:
 - ``("noise", px)``: the keypoint noise of the scenario's profile (px, per image axis):
   ``noise.pixel_sigma_px`` for ``marker``, ``learned_keypoints.sigma_px`` for
   ``learned_keypoints``;
-- ``("fault", axis, level)``: a fault of the ``dct-drake faults`` matrix (``apply_fault``).
+- ``("fault", axis, level)``: a fault of the ``dct-drake faults`` matrix (``apply_fault``);
+- ``("estimator", name)``: ``estimator`` (``filtered`` or ``raw``): the goal estimate every
+  method of the trial reads, its spec's own default overridden.
 
 The empty variant is the scenario as loaded. A variant names the stored record of its trials
 (``variant_label``), so trials of different variants never share a record.
@@ -30,7 +32,7 @@ FAULT_TRANSFORMS = PERCEPTION_FAULTS + (
     "target_speed_x_limit", "leave_view_m", "near_singular_start", "near_limit_rad")
 """Every fault axis ``apply_fault`` knows."""
 
-STEP_ARGUMENTS = {"plant": 1, "profile": 1, "noise": 1, "fault": 2}
+STEP_ARGUMENTS = {"plant": 1, "profile": 1, "noise": 1, "fault": 2, "estimator": 1}
 """The step kinds and how many arguments each takes."""
 
 
@@ -89,6 +91,8 @@ def apply_step(scenario, step):
         return with_keypoint_noise(scenario, arguments[0])
     if kind == "fault":
         return apply_fault(scenario, *arguments)
+    if kind == "estimator":
+        return with_estimator(scenario, arguments[0])
     raise VariantError(f"variant step {step!r}: unknown kind {kind!r}")
 
 
@@ -120,6 +124,15 @@ def drop_neutral(scenario, variant):
 
 
 # --- The transforms. -----------------------------------------------------------------------
+
+
+def with_estimator(scenario, estimator):
+    """``scenario`` with ``estimator`` set: every method reads that goal estimate."""
+    from dct_drake.estimators import ESTIMATORS
+
+    if estimator not in ESTIMATORS:
+        raise VariantError(f"estimator {estimator!r}: must be one of {', '.join(ESTIMATORS)}")
+    return dc.replace(scenario, estimator=estimator)
 
 
 def with_keypoint_noise(scenario, noise_px):

@@ -1,6 +1,5 @@
 """The dynamic constrained trajectory as Drake systems: generator and control-point selector."""
 
-import copy
 
 import numpy as np
 
@@ -8,14 +7,13 @@ from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from dct_drake.goal_filter import GoalFilter
 from dct_drake.poses import (
     coordinates_to_pose,
     pose_to_coordinates,
     rotation_from_vector,
 )
 from dct_drake.selector import select_control_point
-from dct_drake.systems.shared_state import Shared, declare_scratch_plant_context
+from dct_drake.systems.shared_state import declare_scratch_plant_context
 from dct_drake.time_scaling import choose_eta, coordinate_rate_to_twist, grasp_jacobian
 from dct_drake.trajectory import roll_generalized_trajectory
 
@@ -227,93 +225,6 @@ class GoalSwitchingDmp(LeafSystem):
     def _calc_control_point(self, context, output):
         state = context.get_discrete_state(self._state_index).get_value()
         output.SetFromVector(state[: 1 + self._primitive.num_dims])
-
-
-class GoalFilterSystem(LeafSystem):
-    """The goal estimate that drives our generator: a ``dct_drake.goal_filter.GoalFilter`` of
-    the perceived goal, predicted to the present.
-
-    .. pydrake_system::
-
-        name: GoalFilterSystem
-        input_ports:
-        - X_WGoal
-        output_ports:
-        - X_WGoal_filtered
-        - V_WGoal
-
-    Every ``period_s`` the input is compared with the last value the filter took: the
-    perception side holds its estimate between accepted frames, so a changed value is a new
-    measurement. Its capture time is ``capture_time(t)`` (the camera's known schedule; the
-    tick time with ground-truth perception). The outputs are the estimate at the present
-    time: pose and twist ``[w; v]`` (rad/s, m/s; world, about the goal's origin). Before the
-    first measurement they are the input and zero.
-    """
-
-    def __init__(self, *, period_s, capture_time=None, make_filter=None):
-        super().__init__()
-        self._capture_time = capture_time if capture_time is not None else (lambda t: t)
-        self._make_filter = make_filter if make_filter is not None else GoalFilter
-        self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
-        # (filter, last measured 3x4 matrix)
-        self._state_index = self.DeclareAbstractState(Value[object](Shared(None)))
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._reset)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareAbstractOutputPort(
-            "X_WGoal_filtered", lambda: Value(RigidTransform()), self._calc_pose
-        )
-        self.DeclareVectorOutputPort("V_WGoal", 6, self._calc_velocity)
-        # Both outputs ask for the estimate at the present time: computed once.
-        self._estimate_entry = self.DeclareCacheEntry(
-            description="estimate",
-            value_producer=ValueProducer(
-                allocate=lambda: Value[object](None), calc=self._calc_estimate),
-            prerequisites_of_calc={
-                self.abstract_state_ticket(self._state_index),
-                self.time_ticket(),
-            },
-        )
-
-    def _reset(self, context, state):
-        state.get_mutable_abstract_state(self._state_index).set_value(
-            Shared((self._make_filter(), None))
-        )
-
-    def filter(self, context):
-        """The ``GoalFilter`` in ``context``."""
-        return context.get_abstract_state(self._state_index).get_value().value[0]
-
-    def _update(self, context, state):
-        goal_filter, last = context.get_abstract_state(self._state_index).get_value().value
-        X = self._goal_port.Eval(context)
-        M = X.GetAsMatrix34()
-        if last is not None and np.array_equal(M, last):
-            return
-        if not np.all(np.isfinite(M)):
-            return
-        goal_filter = copy.deepcopy(goal_filter)
-        t_capture = self._capture_time(context.get_time())
-        if goal_filter.last_time is not None:
-            # Never before the last measurement (a frame delivered out of schedule).
-            t_capture = max(t_capture, goal_filter.last_time)
-        goal_filter.update(t_capture, X)
-        state.get_mutable_abstract_state(self._state_index).set_value(Shared((goal_filter, M)))
-
-    def _estimate(self, context):
-        """The filter's estimate at the present time (None before a measurement), cached."""
-        return self._estimate_entry.Eval(context)
-
-    def _calc_estimate(self, context, value):
-        goal_filter = context.get_abstract_state(self._state_index).get_value().value[0]
-        value.set_value(goal_filter.predict(context.get_time()))
-
-    def _calc_pose(self, context, output):
-        estimate = self._estimate(context)
-        output.set_value(self._goal_port.Eval(context) if estimate is None else estimate.X)
-
-    def _calc_velocity(self, context, output):
-        estimate = self._estimate(context)
-        output.SetFromVector(np.zeros(6) if estimate is None else estimate.V)
 
 
 class TimeScaledDctTracker(LeafSystem):

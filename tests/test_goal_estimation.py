@@ -1,0 +1,131 @@
+"""The goal-estimation stage every method reads (``systems.goal_estimation``): what each
+method is given with the filtered and with the raw goal."""
+
+import dataclasses as dc
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.analysis import Simulator
+
+from dct_drake.diagram import build_tracking_diagram
+from dct_drake.methods import METHODS, PAPER_METHODS, MethodError, MethodSpec
+from dct_drake.scenario import ScenarioError, load_scenario, with_plant, with_profile
+from dct_drake.sweep.variants import apply_variant
+from dct_drake.systems.goal_estimation import ModelKeypoints, add_goal_estimation
+from dct_drake.target_motion import box_corners
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+TWIST_READERS = {"dct", "dct-keypoint", "pbvs-ff", "predictive", "global-plan"}
+"""The paper's methods whose controller reads the goal's twist."""
+
+
+def _scenario(estimator=None, profile="learned_keypoints"):
+    scenario = load_scenario(SCENARIOS / "translation_fast_sideways.yaml",
+                             overrides="duration_s: 2.0")
+    scenario = with_profile(with_plant(scenario, "kinematic"), profile)
+    return scenario if estimator is None else dc.replace(scenario, estimator=estimator)
+
+
+def test_model_keypoints_are_the_corners_at_the_goal_and_wait_for_a_measurement():
+    size = np.array([0.05, 0.07, 0.04])
+    p_TK = box_corners(size)
+    X_TG = RigidTransform(RollPitchYaw(np.pi, 0, 0.3), [0.0, 0.01, 0.1])
+    X_WGoal = RigidTransform(RollPitchYaw(0.1, -0.2, 0.7), [0.5, -0.1, 0.3])
+    system = ModelKeypoints(X_TG=X_TG, p_TK=p_TK)
+    context = system.CreateDefaultContext()
+    system.GetInputPort("X_WGoal").FixValue(context, X_WGoal)
+    measured = np.full(3 * len(p_TK), np.nan)
+    system.GetInputPort("keypoints_W_measured").FixValue(context, measured)
+    assert np.all(np.isnan(system.get_output_port().Eval(context)))
+    measured[:3] = 0.0  # one keypoint measured: the model corners are given, all of them
+    system.GetInputPort("keypoints_W_measured").FixValue(context, measured)
+    p_WK = system.get_output_port().Eval(context).reshape(-1, 3)
+    X_WT = X_WGoal.multiply(X_TG.inverse())
+    for j, p in enumerate(p_TK):
+        np.testing.assert_allclose(p_WK[j], X_WT.rotation().matrix() @ p + X_WT.translation(),
+                                   atol=1e-12)
+    # The grasp frame of the target those corners describe is the goal itself.
+    np.testing.assert_allclose(p_WK.mean(axis=0), X_WT.translation(), atol=1e-12)
+
+
+def test_an_unknown_estimator_is_refused_by_the_stage_the_spec_and_the_scenario():
+    with pytest.raises(ValueError, match="estimator 'kalman'"):
+        add_goal_estimation(None, estimator="kalman", goal_filter_config=None,
+                            perception=None, control_rate_hz=100.0, X_WGoal=None,
+                            X_WGoal_vector=None, keypoints_W=None, X_TG=None, p_TK=None)
+    with pytest.raises(MethodError, match="estimator 'kalman'"):
+        MethodSpec(name="x", factory=lambda inputs: None, estimator="kalman")
+    with pytest.raises(ScenarioError, match="estimator"):
+        load_scenario(SCENARIOS / "translation.yaml", overrides="estimator: kalman")
+
+
+def test_each_spec_has_its_estimator_and_the_trial_can_set_one_for_all():
+    paper_version = {"dct-paper", "dct-keypoint-paper", "dct-classic-forcing",
+                     "dct-no-timescale", "dmp-goal-switch", "dct-no-filter"}
+    scenario = _scenario()
+    for name, spec in METHODS.items():
+        expected = "raw" if name in paper_version else "filtered"
+        assert spec.estimator == expected, name
+        assert spec.estimator_for(scenario) == expected, name
+        for forced in ("raw", "filtered"):
+            assert spec.estimator_for(apply_variant(scenario, [("estimator", forced)])) == forced
+
+
+def _after(method, scenario, t=1.5):
+    tracking = build_tracking_diagram(scenario, method, seed=1)
+    simulator = Simulator(tracking.diagram)
+    simulator.AdvanceTo(t)
+    root = simulator.get_context()
+    controller = tracking.controller
+    inputs = {}
+    for name in ("X_WGoal", "V_WGoal", "keypoints_W"):
+        if controller.HasInputPort(name):
+            port = controller.GetInputPort(name)
+            inputs[name] = port.Eval(controller.GetMyContextFromRoot(root))
+    outputs = {name: tracking.diagram.GetOutputPort(name).Eval(root)
+               for name in ("goal.X_WGoal", "goal.X_WGoal_measured", "goal.keypoints_W",
+                            "goal.keypoints_W_measured", "goal.V_WGoal")
+               if tracking.diagram.HasOutputPort(name)}
+    return tracking, inputs, outputs
+
+
+def _pose_gap(a, b):
+    return float(np.abs(a.GetAsMatrix34() - b.GetAsMatrix34()).max())
+
+
+@pytest.mark.parametrize("method", PAPER_METHODS + ("dct-paper",))
+def test_every_method_reads_the_shared_filtered_goal(method):
+    """Each method's X_WGoal is the filter's estimate (not the held measurement), its twist
+    the filter's, its keypoints the model corners at the estimate."""
+    tracking, inputs, outputs = _after(method, _scenario("filtered"))
+    assert tracking.station.estimator == "filtered"
+    assert _pose_gap(inputs["X_WGoal"], outputs["goal.X_WGoal"]) == 0.0
+    # The target moves sideways: the prediction to the present differs from the held frame.
+    assert _pose_gap(outputs["goal.X_WGoal"], outputs["goal.X_WGoal_measured"]) > 1e-4
+    assert np.linalg.norm(outputs["goal.V_WGoal"][3:]) > 0.01
+    if method in TWIST_READERS:
+        np.testing.assert_array_equal(inputs["V_WGoal"], outputs["goal.V_WGoal"])
+        assert tracking.controller.HasSubsystemNamed("goal_velocity_estimator") is False
+    else:
+        assert "V_WGoal" not in inputs
+    if "keypoints_W" in inputs:
+        np.testing.assert_array_equal(inputs["keypoints_W"], outputs["goal.keypoints_W"])
+        assert np.all(np.isfinite(inputs["keypoints_W"]))
+
+
+@pytest.mark.parametrize("method", PAPER_METHODS + ("dct-paper",))
+def test_with_the_raw_goal_every_method_reads_the_held_measurement(method):
+    tracking, inputs, outputs = _after(method, _scenario("raw"))
+    assert tracking.station.estimator == "raw"
+    assert "goal.V_WGoal" not in outputs
+    assert _pose_gap(inputs["X_WGoal"], outputs["goal.X_WGoal_measured"]) == 0.0
+    if "keypoints_W" in inputs:
+        np.testing.assert_array_equal(inputs["keypoints_W"],
+                                      outputs["goal.keypoints_W_measured"])
+    # Raw, a twist reader estimates the twist itself (dct reads none: zero).
+    if method in TWIST_READERS - {"dct", "dct-keypoint"}:
+        assert tracking.controller.HasSubsystemNamed("goal_velocity_estimator")
