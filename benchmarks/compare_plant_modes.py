@@ -9,10 +9,10 @@ the suite. Prints one line per trial, then the agreement, the largest difference
 per trial of each mode.
 
     python benchmarks/compare_plant_modes.py [--scenarios NAME ...] [--methods LIST]
-        [--attempts 1] [--duration S] [--workers 1] [--csv FILE]
+        [--attempts 1] [--duration S] [--workers 1] [--csv FILE] [--split dev|test]
 
 Scenarios are names in ``scenarios/`` (default: the whole ``paper_suite.yaml``); attempt a
-has seed = scenario seed + a, as in ``dct-drake bench``.
+has the seed ``dct-drake bench`` gives it on ``--split`` (scenario seed + a on dev).
 """
 
 import argparse
@@ -72,6 +72,7 @@ def main():
     from dct_drake.bench import PAPER_METHODS
     from dct_drake.models import scenarios_dir
     from dct_drake.scenario import load_scenario
+    from dct_drake.sweep.split import add_split_argument, trial_seed
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME")
@@ -82,6 +83,7 @@ def main():
     parser.add_argument("--pe-mm", type=float, default=PE_TOLERANCE_MM)
     parser.add_argument("--dur-s", type=float, default=DUR_TOLERANCE_S)
     parser.add_argument("--csv", default=None, help="also write one row per trial here")
+    add_split_argument(parser)
     args = parser.parse_args()
 
     names = args.scenarios or _suite_names()
@@ -91,7 +93,7 @@ def main():
         seed = load_scenario(scenarios_dir() / f"{name}.yaml").seed
         for method in methods:
             for a in range(args.attempts):
-                jobs.append((name, method, seed + a, args.duration))
+                jobs.append((name, method, trial_seed(seed, args.split, a), args.duration))
 
     print(f"{len(jobs)} trials x 2 plant modes")
     print(f"  {'scenario':<32s} {'method':<14s} {'seed':>4s}  {'success d/k':>11s} "

@@ -1,8 +1,9 @@
 """Noise sweep: success and final position error of each method against keypoint noise.
 
-For each noise level, scenario, attempt and method one trial is run (attempt a has seed =
-scenario seed + a, as in ``dct-drake bench``: every method meets the same target motion and
-camera noise). The noise level is the profile's own keypoint error, per image axis:
+For each noise level, scenario, attempt and method one trial is run (attempt a has the seed
+``dct-drake bench`` gives it on ``--split``, scenario seed + a on dev: every method meets the
+same target motion and camera noise). The noise level is the profile's own keypoint error, per
+image axis:
 
 - ``--profile marker``: ``perception.noise.pixel_sigma_px`` (white noise on every keypoint);
 - ``--profile learned_keypoints``: ``perception.learned_keypoints.sigma_px`` (the stationary
@@ -18,7 +19,7 @@ the mean settling time of the successful trials (s) and whole-trial band exits
     python benchmarks/noise_sweep.py --profile marker --out out/noise_marker \\
         --figure out/noise_marker/noise_sweep.png [--noise 0.5 1 2 3 4] [--attempts 1]
         [--scenarios NAME ...] [--methods dct pbvs ...] [--workers 2] [--plant kinematic]
-        [--executor local|dask] [--address tcp://HOST:PORT]
+        [--executor local|dask] [--address tcp://HOST:PORT] [--split dev|test]
 
 Scenarios default to the whole Table I suite (``scenarios/paper_suite.yaml``). The sweep runs
 on the bench's engine (``dct_drake.sweep``): the noise level is a variant of every trial
@@ -33,8 +34,8 @@ import sys
 
 import numpy as np
 
-FIELDS = ["profile", "plant", "scenario", "method", "seed", "noise_px", "success", "settled",
-          "duration_s", "pe_mm", "goal_mm", "exits"]
+FIELDS = ["profile", "plant", "scenario", "method", "split", "seed", "noise_px", "success",
+          "settled", "duration_s", "pe_mm", "goal_mm", "exits"]
 METHODS = ["dct", "dct-keypoint", "dct-paper", "ibvs", "pbvs", "pbvs-ff", "predictive",
            "global-plan"]
 
@@ -57,7 +58,8 @@ def trial_row(task, record, profile, plant, noise_px):
     """One trial's row of trials.csv (see ``FIELDS``) from its stored record; a trial that
     raised has ``success`` False and no metrics."""
     row = {"profile": profile, "plant": plant, "scenario": task.scenario,
-           "method": task.method, "seed": task.seed, "noise_px": noise_px, "success": False}
+           "method": task.method, "split": task.split, "seed": task.seed, "noise_px": noise_px,
+           "success": False}
     m = record["metrics"]
     if m is not None and not record["error"]:
         row.update(success=m["success"], settled=m["settled"],
@@ -127,6 +129,7 @@ def main(argv=None):
     from dct_drake.models import scenarios_dir
     from dct_drake.sweep import (
         make_executor, make_tasks, resolve_scenarios, run_tasks, write_table)
+    from dct_drake.sweep.split import add_split_argument
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--profile", choices=("marker", "learned_keypoints"), default="marker")
@@ -141,6 +144,7 @@ def main(argv=None):
     parser.add_argument("--address", default=None, help="the Dask scheduler of --executor dask")
     parser.add_argument("--out", type=Path, default=Path("out/noise_sweep"))
     parser.add_argument("--figure", type=Path, default=None)
+    add_split_argument(parser)
     args = parser.parse_args(argv)
 
     if args.scenarios:
@@ -150,7 +154,7 @@ def main(argv=None):
     scenarios = resolve_scenarios(entries)
     levels = {noise_variant(args.profile, noise, args.plant): noise for noise in args.noise}
     tasks = make_tasks(scenarios, args.methods, args.attempts, variants=list(levels),
-                       keep_series=False)
+                       keep_series=False, split=args.split)
     # trials.csv by level, scenario, attempt and method.
     order = {(v, s.name, a, m): i for i, (v, s, a, m) in enumerate(
         (v, s, a, m) for v in levels for s in scenarios for a in range(args.attempts)
@@ -166,7 +170,7 @@ def main(argv=None):
     rows = [{k: "" if row.get(k) is None else str(row.get(k, "")) for k in FIELDS}
             for row in rows]
     print(f"{args.profile} profile, {args.plant} arm, {len(scenarios)} scenario(s) x "
-          f"{args.attempts} attempt(s)")
+          f"{args.attempts} attempt(s), {args.split} split")
     print(summarize(rows, args.methods, args.noise))
     if args.figure is not None:
         plot(rows, args.methods, args.noise, args.figure,

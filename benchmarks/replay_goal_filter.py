@@ -5,7 +5,11 @@ error against the true goal over the tail (PE in mm, APE), beside the raw percei
 
     python benchmarks/replay_goal_filter.py background_distractors --seeds 0 1 2 3 4 5 9
         [--method dct-restart-each-frame] [--profile learned_keypoints] [--frames 1 5]
-        [--after 4.0]
+        [--after 4.0] [--split dev|test]
+
+``--seeds`` are attempts, seeded as ``dct-drake bench`` seeds them on ``--split`` (scenario seed
++ attempt on dev, the split of every tuning run; the shipped scenarios' seed is 0, so the dev
+seeds are the attempts themselves).
 
 The frames are recorded once per seed from a closed-loop trial of ``--method`` (the filter
 being replayed does not steer that arm: an open-loop comparison of the estimates). A new
@@ -20,7 +24,7 @@ import numpy as np
 
 
 def record(scenario, method, seed, profile):
-    """The logged series of one trial (kinematic arm)."""
+    """The logged series of one trial (kinematic arm) with ``seed``."""
     from dct_drake.trial import simulate_trial
 
     return simulate_trial(scenario, method, seed=seed, plant="kinematic",
@@ -70,10 +74,13 @@ def main():
     from dct_drake.methods.dct import goal_filter_factory
     from dct_drake.models import scenarios_dir
     from dct_drake.scenario import load_scenario, with_profile
+    from dct_drake.sweep.split import add_split_argument, trial_seed
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenario")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2],
+                        help="attempts, seeded as on --split")
+    add_split_argument(parser)
     parser.add_argument("--method", default="dct-restart-each-frame")
     parser.add_argument("--profile", default="learned_keypoints",
                         choices=("marker", "learned_keypoints"))
@@ -83,12 +90,13 @@ def main():
 
     scenario = with_profile(load_scenario(scenarios_dir() / f"{args.scenario}.yaml"),
                             args.profile)
-    print(f"{args.scenario}, {args.profile}, frames recorded from {args.method}; "
-          f"errors over t > {args.after:g} s")
+    print(f"{args.scenario}, {args.profile}, {args.split} split, frames recorded from "
+          f"{args.method}; errors over t > {args.after:g} s")
     print(f"{'seed':>4} {'frames':>6} {'restarts':>8} {'at rest':>8} {'PE mm':>7} "
           f"{'APE':>7}   raw: {'PE mm':>6} {'APE':>7}")
     totals = {n: [] for n in args.frames}
-    for seed in args.seeds:
+    for attempt in args.seeds:
+        seed = trial_seed(scenario.seed, args.split, attempt)
         series = record(scenario, args.method, seed, args.profile)
         mask = series["t"] > args.after
         raw = errors(series, series["X_WGoal_perceived"], mask)

@@ -12,6 +12,7 @@ from pathlib import Path
 import sys
 
 from dct_drake import __version__
+from dct_drake.sweep.split import DEFAULT_SPLIT, add_split_argument, trial_seed
 from dct_drake.validation import (
     InputError,
     check_output_dir,
@@ -43,7 +44,14 @@ def _add_trial_arguments(parser):
         help="controller to run: a name of dct_drake.methods.METHODS, or a factory's import "
         "string package.module:factory (default: the scenario's method)",
     )
-    parser.add_argument("--seed", type=int, default=None, help="trial seed (default: scenario's)")
+    parser.add_argument(
+        "--seed", type=int, default=None,
+        help="trial seed (default: the scenario's, which is dev attempt 0; or see --attempt)")
+    parser.add_argument(
+        "--attempt", type=int, default=None,
+        help="run attempt N of the scenario on --split, with the seed dct-drake bench gives it "
+        "(instead of --seed; default 0 when --split is given)")
+    add_split_argument(parser, default=None)
     parser.add_argument("--out", type=Path, default=None, help="output folder")
     parser.add_argument(
         "--meshcat", action="store_true", help="serve a live Meshcat view on localhost"
@@ -56,9 +64,33 @@ def _add_trial_arguments(parser):
     )
 
 
+def _check_split_flags(args):
+    """Refuses ``--seed`` beside ``--split``/``--attempt``, and an attempt out of range."""
+    if getattr(args, "split", None) is None and getattr(args, "attempt", None) is None:
+        return
+    if args.seed is not None:
+        raise InputError("--seed: give a seed or --split/--attempt, not both")
+    try:
+        trial_seed(0, args.split or DEFAULT_SPLIT, args.attempt or 0)
+    except ValueError as error:
+        raise InputError(f"--attempt: {error}") from None
+
+
+def _trial_seed(args, scenario_seed):
+    """The seed of ``--split`` and ``--attempt`` (``trial_seed``: as ``dct-drake bench``
+    seeds that attempt), else ``--seed`` (None: the scenario's)."""
+    if getattr(args, "split", None) is None and getattr(args, "attempt", None) is None:
+        return args.seed
+    try:
+        return trial_seed(scenario_seed, args.split or DEFAULT_SPLIT, args.attempt or 0)
+    except ValueError as error:
+        raise InputError(f"--attempt: {error}") from None
+
+
 def _run_trial(scenario_path, args):
     # Cheapest checks first: a bad flag or file is refused before the controllers load.
     check_seed("--seed", args.seed)
+    _check_split_flags(args)
     from dct_drake.methods import METHODS
     from dct_drake.scenario import load_scenario, with_plant
 
@@ -81,6 +113,7 @@ def _run_trial(scenario_path, args):
         args.method = method_spec(method).name
     except MethodError as error:
         raise InputError(f"{where}: {error}") from None
+    args.seed = _trial_seed(args, scenario.seed)
     # The output places are checked (and the folder created) before the trial runs, so a
     # trial's results are never lost to a bad --out.
     out = args.out or Path("out") / f"{scenario.name or Path(scenario_path).stem}-{args.method}"

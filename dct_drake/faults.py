@@ -7,7 +7,7 @@ back, and starts near a singularity or a joint limit. A fault is a scenario tran
 (``apply_fault`` in ``dct_drake.sweep.variants``: ``dataclasses.replace`` on the loaded
 scenario, so it works for any plant the trial runs), not a YAML file.
 
-The matrix runs on the sweep's engine: each cell (method, axis, level, seed) is a
+The matrix runs on the sweep's engine: each cell (method, axis, level, seed, split) is a
 ``TrialTask`` whose variant is the fault (then the ``--plant``), run by the sweep's executors
 (``--executor local`` or ``dask``) and stored, resumable, under ``OUT/trials/``. A level that
 leaves the base scenario unchanged (e.g. no dropouts, or the scenario's own pixel noise) is the
@@ -30,6 +30,7 @@ from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.sweep.plan import duration_override, resolve_scenarios
 from dct_drake.sweep.runner import run_tasks
 from dct_drake.sweep.cli import report_interrupted
+from dct_drake.sweep.split import DEFAULT_SPLIT, add_split_argument, trial_seed
 from dct_drake.sweep.store import OutputBusy, write_table
 from dct_drake.sweep.tasks import TrialTask, run_trial_task
 from dct_drake.sweep.variants import (  # noqa: F401 (the transforms' former home)
@@ -85,19 +86,22 @@ class FaultTask:
     """``robot.plant`` for the trial (``dynamic`` or ``kinematic``); None: the scenario's."""
     method_source: str = ""
     """The import string the worker resolves ``method`` from (``TrialTask.method_source``)."""
+    split: str = DEFAULT_SPLIT
+    """The seed split of ``seed`` (``dct_drake.sweep.split``); part of the stored identity."""
 
 
 def make_tasks(scenario_path, methods, axes, *, attempts=1, seed=0, duration_s=None,
-               plant=None):
-    """One task per method, axis level and attempt (seed ``seed + attempt``)."""
+               plant=None, split=DEFAULT_SPLIT):
+    """One task per method, axis level and attempt, with seed ``trial_seed(seed, split,
+    attempt)`` (``seed + attempt`` on the dev split)."""
     from dct_drake.methods import method_source
 
     sources = {method: method_source(method) for method in methods}
     return [
         FaultTask(
             scenario_path=str(scenario_path), axis=axis, level=level, method=method,
-            seed=seed + a, duration_s=duration_s, plant=plant,
-            method_source="" if sources[method] == method else sources[method],
+            seed=trial_seed(seed, split, a), duration_s=duration_s, plant=plant,
+            method_source="" if sources[method] == method else sources[method], split=split,
         )
         for axis, levels in axes.items()
         for level in levels
@@ -131,6 +135,7 @@ def trial_tasks(tasks):
             category=resolved.category, digest=resolved.digest, method=task.method,
             attempt=task.seed, seed=task.seed, duration_s=task.duration_s,
             variant=drop_neutral(loaded, variant), method_source=task.method_source,
+            split=task.split,
         ))
     return trials
 
@@ -149,7 +154,7 @@ def fault_row(task, record, *, lost=""):
     ``traceback`` and no outcome columns."""
     row = {
         "method": task.method, "axis": task.axis, "level": task.level, "scenario": "",
-        "plant": "", "seed": task.seed, "error": "", "traceback": "",
+        "plant": "", "split": task.split, "seed": task.seed, "error": "", "traceback": "",
     }
     if record is None:
         row["error"] = f"not run: {lost}"
@@ -300,6 +305,7 @@ def add_faults_arguments(parser):
         help=f"base scenario YAML (default: the shipped {DEFAULT_SCENARIO})",
     )
     parser.add_argument("--attempts", type=int, default=1, help="seeds per level (default 1)")
+    add_split_argument(parser)
     parser.add_argument(
         "--duration", type=float, default=DEFAULT_DURATION_S,
         help="simulated time per trial (s, default %(default)s)",
@@ -359,7 +365,8 @@ def faults_main(args):
         return 2
     axes = QUICK_AXES if args.quick else FAULT_AXES
     tasks = make_tasks(scenario, methods, axes, attempts=args.attempts,
-                       duration_s=args.duration, plant=args.plant)
+                       duration_s=args.duration, plant=args.plant,
+                       split=getattr(args, "split", DEFAULT_SPLIT))
     start = time.perf_counter()
     try:
         summary = run_faults(tasks, out_dir=args.out, executor=executor)
@@ -376,7 +383,8 @@ def faults_main(args):
         f"cap violations {summary.cap_violations} (> 1 % over), errors {summary.errors}; "
         f"max measured speed {summary.max_measured_speed_over_cap:.4f} of the cap"
     )
-    print(f"wrote {Path(args.out) / 'faults.csv'} and {Path(args.out) / 'success_vs_fault.png'}")
+    print(f"wrote {Path(args.out) / 'faults.csv'} and {Path(args.out) / 'success_vs_fault.png'} "
+          f"({getattr(args, 'split', DEFAULT_SPLIT)} split)")
     clean = summary.nan == 0 and summary.cap_violations == 0 and summary.errors == 0
     return 0 if clean else 1
 

@@ -11,6 +11,7 @@ from dct_drake.models import resolve_scenario
 from dct_drake.sweep.store import OutputBusy
 from dct_drake.sweep.plan import BenchError, parse_methods, resolve_scenarios
 from dct_drake.sweep.runner import DEFAULT_ATTEMPTS, DEFAULT_OUT, run_bench
+from dct_drake.sweep.split import DEFAULT_SPLIT, add_split_argument
 from dct_drake.validation import check_output_dir
 
 INTERRUPTED = 130
@@ -23,6 +24,8 @@ def report_interrupted(command, out_dir):
     print(f"dct-drake {command}: interrupted; the trials finished are stored in {out_dir} "
           "(a re-run resumes from them)", file=sys.stderr)
     return INTERRUPTED
+
+
 MAX_ATTEMPTS = 1000
 """Most attempts per scenario and method of one bench (20 x 7 x 1000 trials is days)."""
 MAX_WORKERS = 64
@@ -50,9 +53,10 @@ def add_bench_arguments(parser):
     )
     parser.add_argument(
         "--attempts", type=int, default=DEFAULT_ATTEMPTS,
-        help="attempts per scenario and method; attempt a uses seed = scenario seed + a "
-        "(default: %(default)s)",
+        help="attempts per scenario and method; attempt a uses seed = scenario seed + a on "
+        "the dev split (see --split) (default: %(default)s)",
     )
+    add_split_argument(parser)
     parser.add_argument(
         "--workers", type=int, default=None,
         help="worker processes (default: the number of CPUs; 0: run in this process); with "
@@ -147,6 +151,7 @@ def bench_main(args):
             executor=executor,
             variant=trial_variant(args),
             reference=reference,
+            split=getattr(args, "split", DEFAULT_SPLIT),
         )
     except (SuiteError, OutputBusy) as error:  # BenchError included.
         print(f"dct-drake bench: {error}", file=sys.stderr)
@@ -158,7 +163,8 @@ def bench_main(args):
         f"{summary.ran} trial(s) run, {summary.skipped} resumed, {summary.errors} raised"
         + (f", {summary.not_run} lost (a worker died or saw another scenario file; a re-run "
            "retries them)" if summary.not_run else "")
-        + f"; wrote {summary.out_dir}/results.csv, table.md and figures"
+        + f"; wrote {summary.out_dir}/results.csv, table.md and figures "
+        f"({getattr(args, 'split', DEFAULT_SPLIT)} split)"
     )
     return 1 if summary.errors or summary.not_run else 0
 

@@ -4,13 +4,15 @@
 from pathlib import Path
 
 from dct_drake.sweep.plan import plot_scenario
+from dct_drake.sweep.split import DEFAULT_SPLIT
 from dct_drake.sweep.statistics import success_by_category
 from dct_drake.sweep.store import series_path
 
 
-def write_figures(out_dir, rows, *, scenarios, methods, variant=()):
+def write_figures(out_dir, rows, *, scenarios, methods, variant=(), split=DEFAULT_SPLIT):
     """``error_vs_time.png`` and ``paths_3d.png`` (attempt 0 of the plot scenario, the
-    sweep's ``variant``) and ``success_by_category.png``; returns the files written."""
+    sweep's ``variant`` and ``split``) and ``success_by_category.png``; returns the files
+    written."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -22,7 +24,7 @@ def write_figures(out_dir, rows, *, scenarios, methods, variant=()):
     plot = plot_scenario(scenarios)
     series = {}
     for method in methods:
-        path = series_path(out_dir, plot.name, method, 0, variant)
+        path = series_path(out_dir, plot.name, method, 0, variant, split)
         if path.is_file():
             with np.load(path) as data:
                 series[method] = {key: data[key] for key in data.files}

@@ -9,6 +9,7 @@ import sys
 
 from dct_drake.sweep.executors import LocalExecutor
 from dct_drake.sweep.figures import write_figures
+from dct_drake.sweep.split import DEFAULT_SPLIT, split_of
 from dct_drake.sweep.store import (
     load_done, locked_out_dir, record_to_row, store_record, trial_name, write_results_csv)
 from dct_drake.sweep.tables import format_tables
@@ -39,15 +40,15 @@ class BenchSummary:
 
 
 def progress_line(k, n, record):
-    """The one-line outcome of a finished trial, ``[k/n] scenario[+variant] method attempt a:
-    ...``."""
+    """The one-line outcome of a finished trial, ``[k/n] scenario[+variant][+test] method
+    attempt a: ...``."""
     if record["error"]:
         outcome = f"ERROR {record['error'][:120]}"
     else:
         m = record["metrics"]
         settle = "not settled" if m["duration_s"] is None else f"{m['duration_s']:.2f} s"
         outcome = f"{'SUCCESS' if m['success'] else 'FAILURE'} {settle}"
-    name = trial_name(record["scenario"], record.get("variant", ()))
+    name = trial_name(record["scenario"], record.get("variant", ()), split_of(record))
     return (
         f"[{k}/{n}] {name} {record['method']} attempt {record['attempt']}: "
         f"{outcome} (wall {record['wall_time_s']:.1f} s)"
@@ -113,7 +114,7 @@ def _run_tasks(tasks, *, out_dir, executor, workers, name):
                 task = done.task
                 if done.record is None:
                     lost[task.key] = done.lost
-                    bar.write(f"{name}: {trial_name(task.scenario, task.variant)} "
+                    bar.write(f"{name}: {trial_name(task.scenario, task.variant, task.split)} "
                               f"{task.method} {task.attempt} not run: {done.lost}",
                               file=sys.stderr)
                 else:
@@ -127,7 +128,8 @@ def _run_tasks(tasks, *, out_dir, executor, workers, name):
 
 
 def run_bench(scenarios, methods, *, attempts=DEFAULT_ATTEMPTS, workers=None, out_dir=DEFAULT_OUT,
-              duration_s=None, executor=None, variant=(), reference=None):
+              duration_s=None, executor=None, variant=(), reference=None,
+              split=DEFAULT_SPLIT):
     """Runs the sweep (resuming from ``out_dir``), writes the results, returns a BenchSummary.
 
     ``scenarios`` are ``BenchScenario``s; ``duration_s`` overrides every scenario's duration
@@ -135,17 +137,20 @@ def run_bench(scenarios, methods, *, attempts=DEFAULT_ATTEMPTS, workers=None, ou
     Trials run on ``executor`` (see ``executors``; entered here, only when a trial is pending),
     by default ``LocalExecutor(workers=workers)``: ``workers`` processes (default
     ``os.cpu_count()``; 0 runs every trial in this process). ``reference``: a method to add
-    the ablation table of.
+    the ablation and paired-difference tables of. ``split``: the seeds (``split``; dev for
+    tuning, test for the reported tables); the split's trials are stored apart from the other's.
     """
     out_dir = Path(out_dir)
-    tasks = make_tasks(scenarios, methods, attempts, duration_s=duration_s, variants=[variant])
+    tasks = make_tasks(scenarios, methods, attempts, duration_s=duration_s, variants=[variant],
+                       split=split)
     run = run_tasks(tasks, out_dir=out_dir, executor=executor, workers=workers)
     ordered = [run.records[task.key] for task in tasks if task.key in run.records]
     rows = [record_to_row(record) for record in ordered]
     write_results_csv(out_dir / "results.csv", rows)
     table_md = format_tables(rows, methods=methods, reference=reference)
     (out_dir / "table.md").write_text(table_md)
-    write_figures(out_dir, rows, scenarios=scenarios, methods=methods, variant=variant)
+    write_figures(out_dir, rows, scenarios=scenarios, methods=methods, variant=variant,
+                  split=split)
     return BenchSummary(
         out_dir=out_dir,
         total=run.total,

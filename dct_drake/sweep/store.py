@@ -1,11 +1,15 @@
 """Where a sweep's data lives: one JSON record per trial (the resumable state) and the
 tables written from the records (``results.csv``: one row per trial, every metric).
 
-A record is keyed by (scenario, method, attempt, variant): ``OUT/trials/<scenario>/<method>/
-<attempt>.json`` for the empty variant, ``OUT/trials/<scenario>+<variant label>/<method>/
-<attempt>.json`` otherwise (``variants.variant_label``). It is written atomically as soon as
-the trial finishes, with the plot series beside it as ``<attempt>.npz`` when kept. A stored
-record counts as done when its seed, scenario digest and variant are the task's.
+A record is keyed by (scenario, method, attempt, variant, split) and stored as
+``OUT/trials/<name>/<method>/<attempt>.json``, where ``<name>`` is the scenario's name, then
+``+<variant label>`` for a variant (``variants.variant_label``) and ``+test`` on the test split
+(``split``), e.g. ``mixed_disturbance+plant=kinematic+test``: a dev and a test trial never
+share a record (a variant label always holds a ``=``, so it never reads as a split). A record
+stored before splits (no ``split`` field) is a dev one, in its old place. It is written
+atomically as soon as the trial finishes, with the plot series beside it as ``<attempt>.npz``
+when kept. A stored record counts as done when its seed, scenario digest, variant and split
+are the task's.
 """
 
 import contextlib
@@ -18,24 +22,28 @@ from pathlib import Path
 
 from dct_drake.metrics import METRICS_VERSION
 from dct_drake.validation import InputError
+from dct_drake.sweep.split import DEFAULT_SPLIT, split_label, split_of
 from dct_drake.sweep.variants import variant_json, variant_label
 
-ROW_KEYS = ("scenario", "category", "method", "attempt", "seed", "wall_time_s", "error")
+ROW_KEYS = ("scenario", "category", "method", "split", "attempt", "seed", "wall_time_s",
+            "error")
 """The leading columns of results.csv; the metric columns follow."""
 
 
-def trial_name(scenario, variant=()):
-    """The scenario's name, with the variant's label after a ``+`` when it has one."""
-    label = variant_label(variant)
-    return f"{scenario}+{label}" if label else scenario
+def trial_name(scenario, variant=(), split=DEFAULT_SPLIT):
+    """The scenario's name, then the variant's label and the split's (``split_label``), each
+    after a ``+``, when they have one."""
+    labels = [label for label in (variant_label(variant), split_label(split)) if label]
+    return "+".join([scenario, *labels])
 
 
-def record_path(out_dir, scenario, method, attempt, variant=()):
-    return Path(out_dir) / "trials" / trial_name(scenario, variant) / method / f"{attempt}.json"
+def record_path(out_dir, scenario, method, attempt, variant=(), split=DEFAULT_SPLIT):
+    return (Path(out_dir) / "trials" / trial_name(scenario, variant, split) / method
+            / f"{attempt}.json")
 
 
-def series_path(out_dir, scenario, method, attempt, variant=()):
-    return record_path(out_dir, scenario, method, attempt, variant).with_suffix(".npz")
+def series_path(out_dir, scenario, method, attempt, variant=(), split=DEFAULT_SPLIT):
+    return record_path(out_dir, scenario, method, attempt, variant, split).with_suffix(".npz")
 
 
 def write_atomically(path, write):
@@ -52,7 +60,8 @@ def store_record(out_dir, record):
     """Writes a finished trial's record (and its ``"series"``, popped from it, as .npz)."""
     import numpy as np
 
-    key = (record["scenario"], record["method"], record["attempt"], record.get("variant", ()))
+    key = (record["scenario"], record["method"], record["attempt"], record.get("variant", ()),
+           split_of(record))
     series = record.pop("series", None)
     if series is not None:
         # np.savez appends ".npz" to a name without it; keep the temporary name as given.
@@ -77,6 +86,8 @@ def load_done(out_dir, task):
     except (OSError, ValueError):
         return None
     if record.get("seed") != task.seed or record.get("scenario_digest") != task.digest:
+        return None
+    if split_of(record) != task.split:
         return None
     # Records written before variants existed: with trial options, they ran another variant.
     if record.get("variant", []) != variant_json(task.variant) or record.get("options"):
@@ -114,8 +125,8 @@ def metric_columns():
 def record_to_row(record):
     """A results.csv row (dict) of a trial record. A trial that raised has ``success`` False
     and empty metrics; an unsettled one an empty ``duration_s``; a metric the record lacks
-    (written by an older version) is None."""
-    row = {key: record[key] for key in ROW_KEYS}
+    (written by an older version) is None; a record without a split is dev."""
+    row = {key: split_of(record) if key == "split" else record[key] for key in ROW_KEYS}
     metrics = dict(record["metrics"] or {})
     xyz = metrics.pop("position_error_xyz_mm", None) or [None] * 3
     for axis, value in zip("xyz", xyz):
@@ -148,7 +159,7 @@ def write_results_csv(path, rows):
     write_table(path, rows, columns=list(ROW_KEYS) + metric_columns())
 
 
-_TEXT_COLUMNS = ("scenario", "category", "method", "error")
+_TEXT_COLUMNS = ("scenario", "category", "method", "split", "error")
 
 
 def _parse_cell(text):

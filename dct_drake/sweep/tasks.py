@@ -1,7 +1,8 @@
 """One trial of the sweep as plain data, and the function that runs it on a worker.
 
 Drake systems do not pickle, so a task carries no Diagram: it names the scenario file, the
-method, the seed and the variant (``variants``: plant, profile, noise or fault steps), and the
+method, the seed, the split (``split``) and the variant (``variants``: plant, profile, noise or
+fault steps), and the
 worker (a spawned process of the local pool or a Dask worker on another node) loads the
 scenario, applies the variant and builds its own diagram. The record it returns is plain
 JSON-ready data too. A method from outside the package travels as its import
@@ -14,6 +15,7 @@ import time
 import traceback
 
 from dct_drake.sweep.plan import duration_override, plot_scenario, scenario_digest
+from dct_drake.sweep.split import DEFAULT_SPLIT, DEV, check_split, trial_seed
 from dct_drake.sweep.variants import apply_variant, as_variant, variant_json
 
 
@@ -48,21 +50,27 @@ class TrialTask:
     method_source: str = ""
     """What the worker resolves to find ``method`` (``methods.method_source``): an import
     string ``package.module:attribute``; empty for a method found by its name."""
+    split: str = DEFAULT_SPLIT
+    """The seed split the trial belongs to (``split``: dev or test); part of its identity."""
 
     def __post_init__(self):
         object.__setattr__(self, "variant", as_variant(self.variant))
+        check_split(self.split)
 
     @property
     def key(self):
-        """The stored record's identity: (scenario, method, attempt, variant)."""
-        return (self.scenario, self.method, self.attempt, self.variant)
+        """The stored record's identity: (scenario, method, attempt, variant), then the split
+        when it is not dev (a dev key is the key of every record stored before splits)."""
+        key = (self.scenario, self.method, self.attempt, self.variant)
+        return key if self.split == DEV else key + (self.split,)
 
 
 def make_tasks(scenarios, methods, attempts, *, duration_s=None, variants=((),),
-               keep_series=True):
+               keep_series=True, split=DEFAULT_SPLIT):
     """The sweep's trials, by variant, scenario, method and attempt: attempt ``a`` of scenario
-    ``s`` has seed ``s.seed + a`` for every method and variant. ``keep_series``: attempt 0 of
-    the plot scenario keeps its paths for the figures."""
+    ``s`` has seed ``trial_seed(s.seed, split, a)`` (``s.seed + a`` on dev) for every method
+    and variant. ``keep_series``: attempt 0 of the plot scenario keeps its paths for the
+    figures."""
     from dct_drake.methods import method_source
 
     plot = plot_scenario(scenarios)
@@ -75,11 +83,12 @@ def make_tasks(scenarios, methods, attempts, *, duration_s=None, variants=((),),
             digest=s.digest,
             method=method,
             attempt=a,
-            seed=s.seed + a,
+            seed=trial_seed(s.seed, split, a),
             duration_s=duration_s,
             keep_series=keep_series and s is plot and a == 0,
             variant=variant,
             method_source="" if sources[method] == method else sources[method],
+            split=split,
         )
         for variant in variants
         for s in scenarios
@@ -124,6 +133,7 @@ def run_trial_task(task):
         "scenario_digest": task.digest,
         "category": task.category,
         "method": task.method,
+        "split": task.split,
         "attempt": task.attempt,
         "seed": task.seed,
         "duration_override_s": task.duration_s,
