@@ -34,8 +34,8 @@ import sys
 
 import numpy as np
 
-FIELDS = ["profile", "plant", "scenario", "method", "split", "seed", "noise_px", "success",
-          "settled", "duration_s", "pe_mm", "goal_mm", "exits"]
+FIELDS = ["profile", "plant", "scenario", "method", "seed", "noise_px", "success", "settled",
+          "duration_s", "pe_mm", "goal_mm", "exits"]
 METHODS = ["dct", "dct-keypoint", "dct-paper", "ibvs", "pbvs", "pbvs-ff", "predictive",
            "global-plan"]
 
@@ -58,8 +58,7 @@ def trial_row(task, record, profile, plant, noise_px):
     """One trial's row of trials.csv (see ``FIELDS``) from its stored record; a trial that
     raised has ``success`` False and no metrics."""
     row = {"profile": profile, "plant": plant, "scenario": task.scenario,
-           "method": task.method, "split": task.split, "seed": task.seed, "noise_px": noise_px,
-           "success": False}
+           "method": task.method, "seed": task.seed, "noise_px": noise_px, "success": False}
     m = record["metrics"]
     if m is not None and not record["error"]:
         row.update(success=m["success"], settled=m["settled"],

@@ -154,7 +154,7 @@ def fault_row(task, record, *, lost=""):
     ``traceback`` and no outcome columns."""
     row = {
         "method": task.method, "axis": task.axis, "level": task.level, "scenario": "",
-        "plant": "", "split": task.split, "seed": task.seed, "error": "", "traceback": "",
+        "plant": "", "seed": task.seed, "error": "", "traceback": "",
     }
     if record is None:
         row["error"] = f"not run: {lost}"

@@ -60,7 +60,7 @@ def test_a_level_is_a_variant_of_the_sweep_and_a_row_comes_from_its_record():
         task, {"metrics": metrics, "error": "", "perceived_goal_error_mm": 2.25},
         "learned_keypoints", "kinematic", 2.0)
     assert row == {"profile": "learned_keypoints", "plant": "kinematic", "scenario": "s",
-                   "method": "dct", "split": "dev", "seed": 4, "noise_px": 2.0, "success": True,
+                   "method": "dct", "seed": 4, "noise_px": 2.0, "success": True,
                    "settled": False, "duration_s": "", "pe_mm": 12.5, "goal_mm": 2.25,
                    "exits": 3}
     failed = noise_sweep.trial_row(task, {"metrics": None, "error": "RuntimeError: x"},
