@@ -64,11 +64,15 @@ def _tables(args):
         argv += ["--methods", args.methods]
     if args.reference:
         argv += ["--reference", args.reference]
+    if args.split:
+        argv += ["--split", args.split]
     return tables_main(argv)
 
 
 def add_results_commands(commands):
     """Adds ``results`` and its tools to the ``dct-drake`` subparsers ``commands``."""
+    from dct_drake.sweep.split import SPLITS
+
     results = commands.add_parser(
         "results", help="tools over stored results: compare, merge, table rows, bounds, ..."
     )
@@ -119,5 +123,7 @@ def add_results_commands(commands):
     tables.add_argument("results", type=Path, help="results.csv of a bench run")
     tables.add_argument("--methods", default=None, help="comma-separated, in table order")
     tables.add_argument("--reference", default=None, metavar="METHOD",
-                        help="add the ablation table against METHOD")
+                        help="add the ablation table and the paired differences against METHOD")
+    tables.add_argument("--split", choices=SPLITS, default=None,
+                        help="the rows of this seed split only (default: all, of one split)")
     tables.set_defaults(func=_tables)

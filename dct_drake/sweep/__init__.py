@@ -37,21 +37,23 @@ from dct_drake.sweep.runner import (
     DEFAULT_ATTEMPTS, DEFAULT_OUT, BenchSummary, SweepRun, run_bench, run_tasks)
 from dct_drake.sweep.split import SPLITS, TEST_SEED_OFFSET, trial_seed
 from dct_drake.sweep.statistics import (
-    MethodSummary, common_successes, compare_to_reference, success_by_category, summarize)
+    McNemar, MethodSummary, PairedDifference, common_successes, compare_to_reference, first_on,
+    mcnemar_exact, paired_difference, success_by_category, summarize)
 from dct_drake.sweep.store import (
     ROW_KEYS, metric_columns, read_results_csv, record_to_row, write_results_csv, write_table)
-from dct_drake.sweep.tables import format_tables
+from dct_drake.sweep.tables import format_paired_table, format_tables
 from dct_drake.sweep.tasks import TrialTask, make_tasks, run_trial_task
 from dct_drake.sweep.variants import apply_variant, drop_neutral, variant_label
 
 __all__ = [
     "BenchError", "BenchScenario", "BenchSummary", "DEFAULT_ATTEMPTS", "DEFAULT_OUT",
-    "DEFAULT_SUITE", "DaskExecutor", "LocalExecutor", "METHOD_CATEGORIES", "MethodSummary",
-    "PAPER_METHODS", "PLOT_SCENARIO", "ROW_KEYS", "SCENARIO_CATEGORIES", "SPLITS", "SuiteError",
-    "SweepRun", "TEST_SEED_OFFSET", "TrialTask", "UNCATEGORISED", "add_bench_arguments",
-    "apply_variant", "bench_main", "common_successes", "compare_to_reference", "drop_neutral",
-    "format_tables", "load_suite", "main", "make_executor", "make_tasks", "metric_columns",
-    "parse_methods", "plot_scenario", "read_results_csv", "record_to_row", "resolve_scenarios",
-    "run_bench", "run_tasks", "run_trial_task", "success_by_category", "summarize",
-    "trial_seed", "variant_label", "write_results_csv", "write_table",
+    "DEFAULT_SUITE", "DaskExecutor", "LocalExecutor", "METHOD_CATEGORIES", "McNemar",
+    "MethodSummary", "PAPER_METHODS", "PLOT_SCENARIO", "PairedDifference", "ROW_KEYS",
+    "SCENARIO_CATEGORIES", "SPLITS", "SuiteError", "SweepRun", "TEST_SEED_OFFSET", "TrialTask",
+    "UNCATEGORISED", "add_bench_arguments", "apply_variant", "bench_main", "common_successes",
+    "compare_to_reference", "drop_neutral", "first_on", "format_paired_table", "format_tables",
+    "load_suite", "main", "make_executor", "make_tasks", "mcnemar_exact", "metric_columns",
+    "paired_difference", "parse_methods", "plot_scenario", "read_results_csv", "record_to_row",
+    "resolve_scenarios", "run_bench", "run_tasks", "run_trial_task", "success_by_category",
+    "summarize", "trial_seed", "variant_label", "write_results_csv", "write_table",
 ]

@@ -1,16 +1,26 @@
 """The sweep's statistics over results rows: Table I per method, success by category, the
-trials every method succeeded, and paired differences against a reference method.
+trials every method succeeded, and paired differences against a reference method, with
+intervals that fit the design.
 
 A row is a ``results.csv`` row as a dict of Python values (``store.record_to_row``). A trial is
 identified across methods by ``(scenario, attempt)``: attempt ``a`` has the same seed, hence
-the same disturbance and camera noise, for every method.
-"""
+the same disturbance and camera noise, for every method. Rows of one split only are paired
+(``split``: a dev and a test attempt ``a`` are different trials).
 
+Attempts of one scenario share its target motion and scene, so they are correlated: the
+intervals of ``paired_difference`` resample scenarios, not trials (a cluster bootstrap), and
+success is compared by McNemar's exact test on the discordant trials (``mcnemar_exact``). A
+method is "first" on a metric only where its interval against every other method excludes 0
+in its favour (``first_on``).
+"""
 import dataclasses as dc
 import math
 
+import numpy as np
+
 from dct_drake.suite import SCENARIO_CATEGORIES
 from dct_drake.methods import METHOD_CATEGORIES
+from dct_drake.sweep.split import DEFAULT_SPLIT, split_of
 from dct_drake.sweep.store import ROW_KEYS
 
 BASE_METRICS = frozenset({
@@ -40,6 +50,16 @@ def trial_id(row):
 
 def succeeded(row):
     return bool(row["success"]) and not row["error"]
+
+
+def split_of_rows(rows):
+    """The one split of ``rows`` (``DEFAULT_SPLIT`` for none, or rows written before splits);
+    raises ValueError when they mix splits, whose attempts are different trials."""
+    splits = sorted({split_of(row) for row in rows})
+    if len(splits) > 1:
+        raise ValueError(f"the rows mix the splits {', '.join(splits)}: tabulate one split at "
+                         "a time")
+    return splits[0] if splits else DEFAULT_SPLIT
 
 
 def mean_sd(values):
@@ -208,7 +228,8 @@ class Comparison:
 
 def compare_to_reference(rows, reference, *, methods=None):
     """One ``Comparison`` per method of ``methods`` (default: all in ``rows``) but the
-    reference; raises ValueError when ``rows`` hold no trial of ``reference``."""
+    reference; raises ValueError when ``rows`` hold no trial of ``reference`` or mix splits."""
+    split_of_rows(rows)
     methods = _methods_of(rows, methods)
     by_id = {trial_id(r): r for r in rows if r["method"] == reference}
     if not by_id:
@@ -245,3 +266,196 @@ def compare_to_reference(rows, reference, *, methods=None):
             )
         )
     return comparisons
+
+
+# --- Paired differences, clustered by scenario. --------------------------------------------
+
+PAIRED_METRICS = (
+    "duration_s", "position_error_mm", "band_exits_controller", "overshoot_oscillation",
+    "success")
+"""The metrics of the paired-difference table, in its column order."""
+
+SUCCESS_CONDITIONED = frozenset({
+    "duration_s", "position_error_mm", "position_error_x_mm", "position_error_y_mm",
+    "position_error_z_mm", "ape"})
+"""Metrics Table I reports over successful trials only: on a failed trial the value is missing
+(no settling time; an error that is not a grasp's), so a pair enters only when both trials
+succeeded. Every other metric enters for trials that ran (did not raise) with a finite value;
+``success`` for every paired trial (a trial that raised is a failure)."""
+
+HIGHER_IS_BETTER = {
+    "duration_s": False, "position_error_mm": False, "ape": False,
+    "band_exits_controller": False, "band_exits": False, "overshoot_oscillation": False,
+    "band_exits_after_disturbance": False, "goal_passes": False, "collision": False,
+    "target_lost": False, "target_contact": False, "success": True, "settled": True,
+}
+"""Which way is better, per metric ``first_on`` knows; any other needs ``higher_is_better``."""
+
+
+def metric_value(row, metric):
+    """``row``'s value of ``metric`` as a float, or None where it does not count (see
+    ``SUCCESS_CONDITIONED``): a trial that raised, a failed trial of a success-conditioned
+    metric, a missing or non-finite value. ``success`` is 1.0 or 0.0 for every trial."""
+    if metric == "success":
+        return float(succeeded(row))
+    if row.get("error") or (metric in SUCCESS_CONDITIONED and not succeeded(row)):
+        return None
+    value = row.get(metric)
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def paired_trials(rows, *, method, reference):
+    """``(method row, reference row)`` of every trial (``trial_id``) both have, in trial order;
+    raises ValueError when either has no trial or the rows mix splits."""
+    split_of_rows(rows)
+    mine = {trial_id(r): r for r in rows if r["method"] == method}
+    theirs = {trial_id(r): r for r in rows if r["method"] == reference}
+    for name, trials in ((method, mine), (reference, theirs)):
+        if not trials:
+            raise ValueError(f"method {name!r} has no trials")
+    return [(mine[t], theirs[t]) for t in sorted(mine.keys() & theirs.keys())]
+
+
+def cluster_bootstrap_means(values, clusters, *, n_boot, seed):
+    """The mean of ``values`` over ``n_boot`` resamples of ``clusters`` (one label per value):
+    each resample draws as many clusters as there are, with replacement, and every drawn
+    cluster brings all its values, so the resample's mean is its drawn sums over its drawn
+    counts. Deterministic for a given ``seed``; returns an (n_boot,) array."""
+    values = np.asarray(values, dtype=float)
+    _, index = np.unique(np.asarray(clusters), return_inverse=True)
+    k = int(index.max()) + 1
+    sums = np.bincount(index, weights=values, minlength=k)
+    counts = np.bincount(index, minlength=k).astype(float)
+    # How often each cluster is drawn in each resample: k draws among k equally likely.
+    draws = np.random.default_rng(seed).multinomial(k, np.full(k, 1.0 / k), size=n_boot)
+    return (draws @ sums) / (draws @ counts)
+
+
+def percentile_interval(samples, confidence):
+    """The central ``confidence`` percentile interval of ``samples`` (low, high)."""
+    tail = (1.0 - confidence) / 2.0
+    low, high = np.quantile(np.asarray(samples, dtype=float), [tail, 1.0 - tail])
+    return float(low), float(high)
+
+
+@dc.dataclass(frozen=True, kw_only=True)
+class PairedDifference:
+    """``metric`` of ``method`` minus ``reference``, paired trial by trial, with a
+    scenario-clustered bootstrap percentile interval."""
+
+    method: str
+    reference: str
+    metric: str
+    mean: float
+    """Mean over the pairs of method minus reference (the metric's unit; for ``success`` a
+    difference of success rates in [-1, 1]); NaN without pairs."""
+    low: float
+    """Interval bounds; NaN with fewer than 2 scenarios (one cannot show their spread)."""
+    high: float
+    confidence: float
+    pairs: int
+    """Trials both methods have a value of (``metric_value``)."""
+    clusters: int
+    """Scenarios among the pairs: what the bootstrap resamples."""
+    dropped: int
+    """Trials both methods have a row of, left out: a trial raised, a success-conditioned
+    metric's trial failed, or a value is missing or not finite."""
+
+    @property
+    def excludes_zero(self):
+        """Whether the interval lies on one side of 0 (False without an interval)."""
+        return self.low > 0.0 or self.high < 0.0
+
+    def in_favour(self, *, higher_is_better):
+        """Whether the interval lies on ``method``'s better side of 0."""
+        return self.low > 0.0 if higher_is_better else self.high < 0.0
+
+
+def paired_difference(rows, *, method, reference, metric, n_boot=10000, seed=0,
+                      confidence=0.95):
+    """``metric`` of ``method`` minus ``reference`` over the trials both have a value of
+    (``metric_value``: ``success`` over every paired trial, Dur. and PE over the trials both
+    succeeded, other metrics over those both ran), with the percentile interval of
+    ``n_boot`` scenario-clustered resamples (``cluster_bootstrap_means``, seeded by
+    ``seed``). Raises ValueError for a method without trials, mixed splits, a confidence
+    outside (0, 1) or ``n_boot`` < 1."""
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence {confidence} must be in (0, 1)")
+    if n_boot < 1:
+        raise ValueError(f"n_boot {n_boot} must be at least 1")
+    trials = paired_trials(rows, method=method, reference=reference)
+    differences, scenarios = [], []
+    for mine, theirs in trials:
+        a, b = metric_value(mine, metric), metric_value(theirs, metric)
+        if a is not None and b is not None:
+            differences.append(a - b)
+            scenarios.append(mine["scenario"])
+    clusters = len(set(scenarios))
+    mean = float(np.mean(differences)) if differences else math.nan
+    low = high = math.nan
+    if clusters >= 2:
+        means = cluster_bootstrap_means(differences, scenarios, n_boot=n_boot, seed=seed)
+        low, high = percentile_interval(means, confidence)
+    return PairedDifference(
+        method=method, reference=reference, metric=metric, mean=mean, low=low, high=high,
+        confidence=confidence, pairs=len(differences), clusters=clusters,
+        dropped=len(trials) - len(differences),
+    )
+
+
+def mcnemar_p(b, c):
+    """McNemar's exact two-sided p-value of ``b`` against ``c`` discordant trials:
+    ``min(1, 2 P[X <= min(b, c)])``, X ~ Bin(b + c, 1/2); 1 when b + c = 0."""
+    n = b + c
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(b, c) + 1))
+    return min(1.0, 2.0 * tail / 2**n)
+
+
+@dc.dataclass(frozen=True, kw_only=True)
+class McNemar:
+    """Success of ``method`` against ``reference`` on the same trials: McNemar's exact test."""
+
+    method: str
+    reference: str
+    pairs: int
+    """Trials both methods have a row of."""
+    b: int
+    """Trials only ``method`` succeeded."""
+    c: int
+    """Trials only ``reference`` succeeded."""
+    p_value: float
+
+
+def mcnemar_exact(rows, *, method, reference):
+    """McNemar's exact test of ``method``'s success against ``reference``'s over the paired
+    trials (a trial that raised is a failure); see ``mcnemar_p``."""
+    trials = paired_trials(rows, method=method, reference=reference)
+    b = sum(1 for mine, theirs in trials if succeeded(mine) and not succeeded(theirs))
+    c = sum(1 for mine, theirs in trials if succeeded(theirs) and not succeeded(mine))
+    return McNemar(method=method, reference=reference, pairs=len(trials), b=b, c=c,
+                   p_value=mcnemar_p(b, c))
+
+
+def first_on(rows, *, method, metric, others=None, higher_is_better=None, n_boot=10000,
+             seed=0, confidence=0.95):
+    """Whether ``method`` is first on ``metric``: its paired interval against each of
+    ``others`` (default: every other method in ``rows``) excludes 0 in its favour. False
+    without others, or where an interval is missing. ``higher_is_better`` defaults to
+    ``HIGHER_IS_BETTER[metric]``; raises ValueError for a metric not there."""
+    if higher_is_better is None:
+        if metric not in HIGHER_IS_BETTER:
+            raise ValueError(f"metric {metric!r}: say whether higher is better")
+        higher_is_better = HIGHER_IS_BETTER[metric]
+    if others is None:
+        others = _methods_of(rows, None)
+    others = [m for m in others if m != method]
+    return bool(others) and all(
+        paired_difference(rows, method=method, reference=other, metric=metric, n_boot=n_boot,
+                          seed=seed, confidence=confidence)
+        .in_favour(higher_is_better=higher_is_better)
+        for other in others)

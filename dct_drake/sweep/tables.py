@@ -1,15 +1,41 @@
-"""The sweep's Markdown tables: Table I, success by category, and an ablation table.
+"""The sweep's Markdown tables: Table I, success by category, and against a reference method
+an ablation table and the paired differences with their intervals.
 
-``python -m dct_drake.sweep tables OUT/results.csv [--reference METHOD]`` prints them again
-from a results.csv (e.g. a kept one, written before a table column existed).
+``python -m dct_drake.sweep tables OUT/results.csv [--reference METHOD] [--split SPLIT]``
+prints them again from a results.csv (e.g. a kept one, written before a table column existed).
 """
 
 import argparse
+import dataclasses as dc
 import math
 import sys
 
+from dct_drake.sweep.split import DEV, SPLIT_HELP, SPLITS, TEST_SEED_OFFSET, split_of
 from dct_drake.sweep.statistics import (
-    EXTRA_HEADERS, compare_to_reference, extra_metrics, success_by_category, summarize)
+    EXTRA_HEADERS, HIGHER_IS_BETTER, PAIRED_METRICS, compare_to_reference, extra_metrics,
+    first_on, mcnemar_exact, paired_difference, split_of_rows, success_by_category, summarize)
+
+
+@dc.dataclass(frozen=True, kw_only=True)
+class PairedColumn:
+    """How the paired-difference table shows a metric."""
+
+    header: str
+    name: str
+    """The metric's short name in the notes."""
+    scale: float = 1.0
+    """Shown value per metric unit (100 for a rate shown in percentage points)."""
+    digits: int = 2
+
+
+PAIRED_COLUMNS = {
+    "duration_s": PairedColumn(header="Δ Dur. (s)", name="Dur."),
+    "position_error_mm": PairedColumn(header="Δ PE (mm)", name="PE"),
+    "band_exits_controller": PairedColumn(header="Δ Exits (ctrl.)", name="Exits (ctrl.)"),
+    "overshoot_oscillation": PairedColumn(header="Δ OS/OC", name="OS/OC"),
+    "success": PairedColumn(header="Δ SR (pp)", name="SR", scale=100.0, digits=1),
+}
+"""The paired metrics' columns; another metric is headed by its key."""
 
 
 def _pm(mean, sd, digits):
@@ -64,8 +90,8 @@ def format_table_one(rows, *, methods=None):
         "as a failure). OS/OC: mean overshoot/oscillation count per trial over the trials that "
         "ran. Dur. ∩ and PE ∩: the same over the n ∩ trials (scenario, attempt) that every "
         "method of this table succeeded, so that no method's average leaves out the trials "
-        "another one failed. Attempt a of a scenario uses seed = scenario seed + a for every "
-        "method.",
+        "another one failed. Attempt a of a scenario has the same seed for every method (see "
+        "Split).",
     ]
     if extras:
         described = ", ".join(
@@ -123,16 +149,94 @@ def format_ablation_table(rows, reference, *, methods=None):
     return lines
 
 
-def format_tables(rows, *, methods=None, reference=None):
-    """Markdown of Table I and the per-category success rates, with their definitions; with
-    ``reference`` (a method name) also the ablation table against it."""
+def _paired_cell(d, column):
+    if math.isnan(d.mean):
+        return f"- (0/{d.dropped})"
+
+    def shown(value):
+        return f"{column.scale * value:+.{column.digits}f}"
+
+    mean = f"**{shown(d.mean)}**" if d.excludes_zero else shown(d.mean)
+    interval = "" if math.isnan(d.low) else f" [{shown(d.low)}, {shown(d.high)}]"
+    return f"{mean}{interval} ({d.pairs}/{d.pairs + d.dropped})"
+
+
+def format_paired_table(rows, reference, *, methods=None, metrics=PAIRED_METRICS,
+                        n_boot=10000, seed=0, confidence=0.95):
+    """Markdown lines of every method's paired differences against ``reference`` on
+    ``metrics`` (``paired_difference``: mean, scenario-clustered bootstrap interval, pairs),
+    McNemar's exact test of success (``mcnemar_exact``), and which method of the table is first
+    on each metric (``first_on``, among the table's methods)."""
+    present = list(dict.fromkeys(row["method"] for row in rows))
+    method_names = present if methods is None else [m for m in methods if m in present]
+    columns = [PAIRED_COLUMNS.get(m, PairedColumn(header=m, name=m)) for m in metrics]
+    lines = [
+        "| Method | " + " | ".join(c.header for c in columns) + " | b / c | McNemar p |",
+        "|---|" + "---:|" * (len(metrics) + 2),
+    ]
+    clusters = 0
+    for method in method_names:
+        if method == reference:
+            continue
+        cells = []
+        for metric, column in zip(metrics, columns):
+            d = paired_difference(rows, method=method, reference=reference, metric=metric,
+                                  n_boot=n_boot, seed=seed, confidence=confidence)
+            clusters = max(clusters, d.clusters)
+            cells.append(_paired_cell(d, column))
+        test = mcnemar_exact(rows, method=method, reference=reference)
+        lines.append(f"| {method} | " + " | ".join(cells)
+                     + f" | {test.b} / {test.c} | {test.p_value:.3g} |")
+    firsts = []
+    for metric, column in zip(metrics, columns):
+        if metric not in HIGHER_IS_BETTER:
+            continue
+        first = [m for m in method_names
+                 if first_on(rows, method=m, metric=metric, others=method_names,
+                             n_boot=n_boot, seed=seed, confidence=confidence)]
+        firsts.append(f"{column.name}: {', '.join(first) or 'none'}")
+    percent = f"{100 * confidence:g} %"
+    lines += [
+        "",
+        f"Each method minus {reference} on the same trials (scenario, attempt, seed): the mean "
+        f"difference, its {percent} scenario-clustered bootstrap interval ({n_boot} resamples "
+        f"of the scenarios with replacement, each drawn scenario bringing all its paired "
+        f"trials, {clusters} scenarios; no interval with fewer than 2) and (pairs used / "
+        f"trials paired). Dur. and PE enter for the trials both succeeded (a failed trial has no "
+        f"settling time, and its error is not a grasp's); the exits and OS/OC for the trials "
+        f"both ran; SR for every paired trial (pp; a trial that raised is a failure). Bold: "
+        f"the interval excludes 0. b / c: trials only the method / only {reference} "
+        f"succeeded; McNemar p: exact two-sided binomial test of b against b + c.",
+        "",
+        f"First (the interval against every other method of the table excludes 0 in its "
+        f"favour; lower is better but for SR): {'; '.join(firsts)}.",
+    ]
+    return lines
+
+
+def split_line(rows):
+    """The Markdown line that says which seeds the rows ran (``split_of_rows``)."""
+    split = split_of_rows(rows)
+    seeds = ("scenario seed + attempt" if split == DEV
+             else f"scenario seed + {TEST_SEED_OFFSET} + attempt")
+    return f"Split: **{split}** (seed = {seeds}, the same for every method)."
+
+
+def format_tables(rows, *, methods=None, reference=None, n_boot=10000):
+    """Markdown of Table I and the per-category success rates, with their definitions and the
+    rows' split; with ``reference`` (a method name) also the ablation table and the paired
+    differences (``format_paired_table``, ``n_boot`` resamples) against it. Raises ValueError
+    for rows of several splits."""
+    split = split_line(rows)
     table_one, method_names = format_table_one(rows, methods=methods)
-    lines = ["# Tracking benchmark", "", *table_one]
+    lines = ["# Tracking benchmark", "", split, "", *table_one]
     lines += ["", "## Success rate (%) by scenario category", ""]
     lines += format_category_table(rows, methods=method_names)
     if reference is not None:
         lines += ["", f"## Against {reference} (paired by trial)", ""]
         lines += format_ablation_table(rows, reference, methods=method_names)
+        lines += ["", f"## Paired differences against {reference} (intervals by scenario)", ""]
+        lines += format_paired_table(rows, reference, methods=method_names, n_boot=n_boot)
     return "\n".join(lines) + "\n"
 
 
@@ -144,7 +248,10 @@ def tables_main(argv=None):
     parser.add_argument("results", help="results.csv of a bench run")
     parser.add_argument("--methods", default=None, help="comma-separated, in table order")
     parser.add_argument("--reference", default=None, metavar="METHOD",
-                        help="add the ablation table against METHOD")
+                        help="add the ablation table and the paired differences against METHOD")
+    parser.add_argument("--split", choices=SPLITS, default=None,
+                        help="tabulate the rows of this split only (default: all rows, which "
+                        "must be of one split); " + SPLIT_HELP)
     args = parser.parse_args(argv)
     from dct_drake.sweep.store import read_results_csv
 
@@ -153,6 +260,13 @@ def tables_main(argv=None):
     except OSError as e:
         print(f"{args.results}: {e.strerror}", file=sys.stderr)
         return 2
+    if args.split is not None:
+        rows = [row for row in rows if split_of(row) == args.split]
     methods = None if args.methods is None else [m.strip() for m in args.methods.split(",")]
-    print(format_tables(rows, methods=methods, reference=args.reference), end="")
+    try:
+        text = format_tables(rows, methods=methods, reference=args.reference)
+    except ValueError as e:
+        print(f"{args.results}: {e}", file=sys.stderr)
+        return 2
+    print(text, end="")
     return 0
