@@ -209,3 +209,20 @@ def test_a_test_trial_runs_with_its_seed_beside_the_dev_one(tmp_path):
     again = sweep.run_bench(scenarios, ["dct"], attempts=1, workers=0, out_dir=out,
                             duration_s=0.2)
     assert (again.ran, again.skipped) == (0, 1) and again.rows[0]["split"] == "dev"
+
+
+def test_merge_refuses_a_test_rerun_into_a_dev_sweep(tmp_path, capsys):
+    from dct_drake.results.merge import merge_rows
+
+    dev = [record_to_row(_record())]
+    test = [record_to_row(_record("test", seed=TEST_SEED_OFFSET))]
+    merged, replaced, added = merge_rows(dev, [dict(dev[0], wall_time_s=2.0)])
+    assert (len(merged), replaced, added) == (1, 1, 0)
+    with pytest.raises(ValueError, match="mix the splits dev, test"):
+        merge_rows(dev, test)
+    sweep.write_results_csv(tmp_path / "dev.csv", dev)
+    sweep.write_results_csv(tmp_path / "test.csv", test)
+    assert main(["results", "merge", str(tmp_path / "dev.csv"), str(tmp_path / "test.csv"),
+                 "--out", str(tmp_path / "merged.csv")]) == 2
+    assert "mix the splits" in capsys.readouterr().err
+    assert not (tmp_path / "merged.csv").exists()
