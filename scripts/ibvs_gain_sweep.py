@@ -5,8 +5,10 @@
         --scenarios rotation_slow_yaw translation_fast_sideways mixed_steps_sine translation
 
 How ``dct_drake.methods.ibvs.GAIN`` was chosen (the table is in its docstring). Each trial is
-the scenario's full run through the simulated camera, with the attempt's seed; SR is the
-share of successful trials, Dur. the mean settling time of the successful ones.
+the scenario's full run through the simulated camera, with the attempt's seed (``--seeds``
+are attempts, seeded as ``dct-drake bench`` seeds them on ``--split``: dev, the default, for
+tuning); SR is the share of successful trials, Dur. the mean settling time of the successful
+ones.
 """
 
 import argparse
@@ -18,13 +20,16 @@ import numpy as np
 import dct_drake.methods.ibvs as ibvs
 from dct_drake.models import scenarios_dir
 from dct_drake.scenario import load_scenario
+from dct_drake.sweep.split import add_split_argument, trial_seed
 from dct_drake.trial import simulate_trial
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gains", type=float, nargs="+", required=True)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1],
+                        help="attempts, seeded as on --split")
+    add_split_argument(parser)
     parser.add_argument("--scenarios", nargs="+", required=True)
     parser.add_argument("--profile", default="marker")
     parser.add_argument("--duration", type=float, default=None,
@@ -38,7 +43,8 @@ def main(argv=None):
             if args.duration is not None:
                 overrides = f"{{duration_s: {args.duration}, {overrides}}}"
             scenario = load_scenario(scenarios_dir() / f"{name}.yaml", overrides=overrides)
-            for seed in args.seeds:
+            for attempt in args.seeds:
+                seed = trial_seed(scenario.seed, args.split, attempt)
                 m = simulate_trial(scenario, "ibvs", seed=seed).metrics
                 row = dict(gain=gain, scenario=name, seed=seed, success=bool(m.success),
                            duration_s=m.duration_s, pe_mm=m.position_error_mm,

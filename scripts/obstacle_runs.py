@@ -2,14 +2,15 @@
 environment clearance (replayed from the logged joint positions on the planning model).
 
     nice .venv/bin/python scripts/obstacle_runs.py [--seeds 0 1] [--methods ...] [--scenarios ...]
-        [--moving] [--plant kinematic]
+        [--moving] [--plant kinematic] [--split dev|test]
     .venv/bin/python scripts/obstacle_runs.py --table out/moving/dct out/moving/baselines
 
 ``--moving`` runs the moving-obstacle scenes (``MOVING_SCENARIOS``, with ``dct-no-coupling``
 among the methods); each row then also has ``min_obstacle_distance_mm`` (the trial's own
 SceneGraph clearance to every obstacle, at the control rate, on the moving pose) and the
 safety layer's ``obstacle_proximity`` ticks. The replayed clearance uses the planning model,
-which holds a moving obstacle at its pose as written.
+which holds a moving obstacle at its pose as written. ``--seeds`` are attempts, seeded as
+``dct-drake bench`` seeds them on ``--split`` (dev, the default: scenario seed + attempt).
 """
 
 import argparse
@@ -20,6 +21,7 @@ import numpy as np
 from dct_drake.methods.predictive_obstacle import ClearanceModel
 from dct_drake.models import scenarios_dir
 from dct_drake.scenario import load_scenario
+from dct_drake.sweep.split import add_split_argument, trial_seed
 from dct_drake.trial import simulate_trial
 
 SCENARIOS = ("obstacle_arc", "obstacle_beam", "obstacle_low_wall", "obstacle_tall_wall")
@@ -82,7 +84,9 @@ def main():
                         help="print the per-method table of these bench output folders")
     parser.add_argument("--by-scenario", action="store_true",
                         help="with --table: one row per method and scenario")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1],
+                        help="attempts, seeded as on --split")
+    add_split_argument(parser)
     parser.add_argument("--methods", nargs="+", default=list(METHODS))
     parser.add_argument("--scenarios", nargs="+", default=None)
     parser.add_argument("--moving", action="store_true", help="the moving-obstacle scenes")
@@ -99,7 +103,8 @@ def main():
         scenario = load_scenario(scenarios_dir() / f"{name}.yaml")
         nq = len(scenario.robot.initial_q)
         for method in args.methods:
-            for seed in args.seeds:
+            for attempt in args.seeds:
+                seed = trial_seed(scenario.seed, args.split, attempt)
                 result = simulate_trial(scenario, method, seed=seed, plant=args.plant)
                 m = result.metrics
                 clearance = min_clearance_m(scenario, result.series["robot_state"][:, :nq])
