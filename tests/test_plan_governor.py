@@ -119,3 +119,89 @@ def test_global_plan_keeps_the_measured_arm_within_the_cap_under_dropouts():
     assert result.safety["max_measured_speed_over_cap"] <= 1.0 + CAP_TOLERANCE
     assert result.safety["measured_cap_violations"] == 0
     assert result.safety["ticks"]["tracking_governor"] > 0
+
+
+class _CountingPlanner(_FixedPlanner):
+    def __init__(self, q_goal):
+        super().__init__(q_goal)
+        self.plans = 0
+
+    def plan(self, q_start, X_WGoal):
+        self.plans += 1
+        return super().plan(q_start, X_WGoal)
+
+
+def _controller(q_step_rad):
+    """A GlobalPlanController on a fixed planner moving joint 2 by ``q_step_rad``, its
+    context at the scenario's start, and the plant (for the grasp frame's Jacobian)."""
+    scenario = load_scenario(scenarios_dir() / "translation.yaml")
+    cell = add_work_cell(DiagramBuilder(), scenario, plant_mode="dynamic")
+    plant = cell.plant
+    q0 = np.asarray(scenario.robot.initial_q, dtype=float)
+    q_goal = q0.copy()
+    q_goal[1] += q_step_rad
+    planner = _CountingPlanner(q_goal)
+    controller = GlobalPlanController(
+        planner=planner, period_s=0.01, max_joint_speed=CAP,
+        position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
+        charged_planning_time_s=0.0, plant=plant)
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("robot_state").FixValue(context, np.concatenate([q0, np.zeros(7)]))
+    controller.GetInputPort("V_WGoal").FixValue(context, np.zeros(6))
+    return controller, context, planner, plant
+
+
+def test_a_deviation_replans_only_once_it_has_held_for_the_hold_time():
+    from dct_drake.methods.global_plan import REPLAN_HOLD_S
+
+    controller, context, planner, _ = _controller(1.0)  # a 2 s path: still executing
+    goal, off = RigidTransform(), RigidTransform([0.05, 0.0, 0.0])  # 5 cm > 2 cm
+    controller.GetInputPort("X_WGoal").FixValue(context, goal)
+    controller.GetInputPort("X_WE").FixValue(context, goal)
+    simulator = Simulator(controller, context)
+    simulator.AdvanceTo(0.3)
+    assert planner.plans == 1
+    # Off for 5 ticks (half the hold), then back: one bad burst of frames, no replan.
+    controller.GetInputPort("X_WGoal").FixValue(context, off)
+    simulator.AdvanceTo(0.3 + 0.5 * REPLAN_HOLD_S)
+    controller.GetInputPort("X_WGoal").FixValue(context, goal)
+    simulator.AdvanceTo(0.5)
+    assert planner.plans == 1
+    # Off for longer than the hold: replanned once, after the hold, not before.
+    controller.GetInputPort("X_WGoal").FixValue(context, off)
+    simulator.AdvanceTo(0.5 + REPLAN_HOLD_S - 0.02)
+    assert planner.plans == 1
+    simulator.AdvanceTo(0.5 + REPLAN_HOLD_S + 0.015)
+    assert planner.plans == 2
+
+
+def test_a_finished_plan_hands_over_to_a_servo_that_moves_toward_the_goal():
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    controller, context, planner, plant = _controller(0.05)  # about 0.15 s of path
+    X_WE = RigidTransform([0.4, 0.0, 0.3])
+    X_WGoal = RigidTransform([0.41, 0.005, 0.3])  # 11 mm away: inside the replan band
+    controller.GetInputPort("X_WGoal").FixValue(context, X_WGoal)
+    controller.GetInputPort("X_WE").FixValue(context, X_WE)
+    Simulator(controller, context).AdvanceTo(1.0)
+    plan = context.get_abstract_state(0).get_value().value
+    assert planner.plans == 1 and plan.servo is not None and plan.servo_ticks > 50
+    q, v = plan.state_at(1.0)
+    assert np.all(np.abs(v) <= CAP + 1e-12)
+    plant_context = plant.CreateDefaultContext()
+    plant.SetPositions(plant_context, q)
+    J = plant.CalcJacobianSpatialVelocity(
+        plant_context, JacobianWrtVariable.kV, plant.GetFrameByName(GRASP_FRAME),
+        np.zeros(3), plant.world_frame(), plant.world_frame())
+    v_WE = (J @ v)[3:]
+    e = X_WGoal.translation() - X_WE.translation()
+    # The measured pose is held fixed, so the servo keeps commanding the pose law's twist:
+    # 4/s times the 11 mm error, toward the goal.
+    assert np.dot(v_WE, e) / (np.linalg.norm(v_WE) * np.linalg.norm(e)) > 0.99
+    np.testing.assert_allclose(np.linalg.norm(v_WE), 4.0 * np.linalg.norm(e), rtol=0.02)
+    # A NaN goal zeroes the servo's command target (it brakes at the acceleration bound).
+    controller.GetInputPort("X_WGoal").FixValue(
+        context, RigidTransform(np.full(3, np.nan)))
+    Simulator(controller, context).AdvanceTo(1.5)
+    plan = context.get_abstract_state(0).get_value().value
+    assert np.all(plan.state_at(1.5)[1] == 0.0)

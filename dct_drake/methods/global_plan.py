@@ -37,12 +37,20 @@ holds still (zero velocity, at its commanded position) for ``PlanningWork.charge
 time per IK solve and collision check (``CHARGE_PER_IK_S``, ...), so runs are reproducible
 and independent of the machine's load (the wall-clock times are kept as diagnostics).
 
-Replanning: while a plan executes, when the goal deviates from the plan's constant-velocity
-expectation by more than ``REPLAN_DISTANCE_M`` (2 cm) or ``REPLAN_ANGLE_RAD`` (10 deg); once
-the plan has finished, when the goal is off the measured grasp pose by more than
-``ARRIVAL_DISTANCE_M`` (5 mm) or ``ARRIVAL_ANGLE_RAD`` (1 deg), half the scenarios' grasp
-tolerances (10 mm, APE 0.05 ~ 2 deg), so a target that came to rest is still reached. A
-replan stops the arm where it is commanded to be.
+Replanning, with hysteresis: while a plan executes, when the goal deviates from the plan's
+constant-velocity expectation by more than ``REPLAN_DISTANCE_M`` (2 cm) or
+``REPLAN_ANGLE_RAD`` (10 deg) for ``REPLAN_HOLD_S`` (0.1 s, 3 camera frames) without a
+break, so one bad frame does not restart the arm. A replan stops the arm where it is
+commanded to be. Once a plan has finished, a servo phase holds the goal, as a planner's
+pipeline hands over to a servo for the last centimetres: the pose law of pbvs
+(``SERVO_GAIN``, plus the goal's estimated twist) on the measured grasp pose, turned into
+joint velocities by Drake's ``DoDifferentialInverseKinematics`` within the joint-speed box
+(ramped near the position limits), each step bounded by the commander's acceleration bound
+and scaled by ``velocity_scale``. It replans when the goal has been farther than the
+replanning thresholds from the measured grasp pose for ``REPLAN_HOLD_S``. (Before the servo
+phase, a finished plan replanned whenever the raw goal was 5 mm / 1 deg off the gripper:
+7.75 controller-caused band exits per trial and 1 success in 200 with the learned-keypoint
+detector.)
 
 Moving obstacles: the controller is told the boxes' poses every tick (as ``dct`` and
 ``predictive-obstacle`` are); each plan is made against a snapshot, the boxes welded where
@@ -62,7 +70,13 @@ import numpy as np
 from pydrake.common.schema import Transform
 from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.inverse_kinematics import (
+    DifferentialInverseKinematicsParameters,
+    DifferentialInverseKinematicsStatus,
+    DoDifferentialInverseKinematics,
+    InverseKinematics,
+)
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
@@ -70,6 +84,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from dct_drake import models, safety
 from dct_drake.methods.common import MAX_JOINT_ACCELERATION
 from dct_drake.obstacles import is_moving
+from dct_drake.saturation import saturate_twist
 from dct_drake.systems.sensing import vector_to_pose
 from dct_drake.poses import rotation_matrix_from_vector
 from dct_drake.systems.baselines import pose_error_twist
@@ -87,8 +102,10 @@ RANDOM_VIA_SCALE_RAD = 0.5
 EDGE_STEP_RAD = 0.02
 REPLAN_DISTANCE_M = 0.02
 REPLAN_ANGLE_RAD = np.deg2rad(10.0)
-ARRIVAL_DISTANCE_M = 0.005
-ARRIVAL_ANGLE_RAD = np.deg2rad(1.0)
+REPLAN_HOLD_S = 0.1
+"""A deviation must persist this long (s; 3 camera frames at 30 Hz) before it replans."""
+SERVO_GAIN = 4.0
+"""lambda (1/s) of the servo phase's pose law (pbvs's)."""
 MAX_PREDICTION_S = 1.0
 MIN_SEGMENT_S = 0.05
 # Peaks of the minimum-jerk blend's first and second derivatives: max d/dtau and
@@ -387,18 +404,27 @@ class _PlanState:
     governed_ticks: int = 0
     obstacle_poses: np.ndarray = None
     """The moving boxes' poses the path was planned against (None: no moving boxes)."""
+    off_since: float = None
+    """Since when (s) the replanning test has held, without a break (None: it does not)."""
+    servo: tuple = None
+    """The servo phase's ``(t_k, q_k, v_k)``: commanded q_k at t_k, moving at v_k (None:
+    not servoing)."""
+    servo_ticks: int = 0
 
     def path_time(self, t):
         return self.clock_s + self.rate * max(t - max(self.t_clock, self.t_exec), 0.0)
 
     def state_at(self, t):
+        if self.servo is not None:
+            t_k, q_k, v_k = self.servo
+            return q_k + v_k * max(t - t_k, 0.0), v_k.copy()
         if self.path is None or t < self.t_exec:
             return self.q_hold.copy(), np.zeros_like(self.q_hold)
         q, v = self.path.state(self.path_time(t))
         return q, self.rate * v
 
     def finished(self, t):
-        return self.path is not None and t >= self.t_exec and (
+        return self.servo is None and self.path is not None and t >= self.t_exec and (
             self.path_time(t) >= self.path.end_time())
 
 
@@ -456,10 +482,17 @@ class GlobalPlanController(LeafSystem):
         self._lower, self._upper = (np.asarray(x, dtype=float) for x in position_limits)
         self._nq = len(self._lower)
         self._charged = charged_planning_time_s
+        self._period = float(period_s)
         self._tracking = tracking_model
-        if tracking_model is not None:
-            self._plant = plant
+        self._plant = plant
+        if plant is not None:
             self._plant_scratch = declare_scratch_plant_context(self, plant)
+            self._frame_E = plant.GetFrameByName(models.GRASP_FRAME)
+            self._servo_limits = safety.SafetyParams(
+                max_joint_speed=safety.joint_speed_caps(self._cap,
+                                                        plant.GetVelocityUpperLimits()),
+                position_lower=self._lower, position_upper=self._upper)
+        if tracking_model is not None:
             self._governor_cap = tracking_model.cap_fraction * np.minimum(
                 self._cap, plant.GetVelocityUpperLimits())
             self._num_samples = int(np.ceil(tracking_model.horizon_s / (
@@ -497,6 +530,7 @@ class GlobalPlanController(LeafSystem):
         state.get_mutable_abstract_state(self._plan_index).set_value(Shared(_PlanState(q_hold=q)))
 
     def _needs_plan(self, plan, t, X_WGoal, context):
+        """Whether the goal is off what the controller does (``_update`` adds the hold)."""
         if t < plan.t_exec:
             return False  # still waiting for the planner
         if self._scale.HasValue(context) and not self._scale.Eval(context)[0] >= 1.0:
@@ -505,9 +539,10 @@ class GlobalPlanController(LeafSystem):
             return True
         if _boxes_moved(plan.obstacle_poses, self._obstacle_poses(context)):
             return True
-        if plan.finished(t):
+        if plan.servo is not None or plan.finished(t):
+            # Arrived: the servo phase holds the goal unless it is out of its reach.
             distance, angle = _deviation(self._measured.Eval(context), X_WGoal)
-            return distance > ARRIVAL_DISTANCE_M or angle > ARRIVAL_ANGLE_RAD
+            return distance > REPLAN_DISTANCE_M or angle > REPLAN_ANGLE_RAD
         elapsed = min(t - plan.t_plan, plan.horizon_s)
         expected = _extrapolate(plan.X_WGoal_planned, plan.V_WGoal_planned, elapsed)
         distance, angle = _deviation(expected, X_WGoal)
@@ -535,7 +570,11 @@ class GlobalPlanController(LeafSystem):
         t = context.get_time()
         plan = context.get_abstract_state(self._plan_index).get_value().value
         X_WGoal = self._goal.Eval(context)
-        if self._needs_plan(plan, t, X_WGoal, context):
+        off = self._needs_plan(plan, t, X_WGoal, context)
+        off_since = (t if plan.off_since is None else plan.off_since) if off else None
+        plan = replace(plan, off_since=off_since)
+        # A first plan (or one after a failure) at once; a replan once the deviation held.
+        if off and (plan.path is None or t - off_since >= REPLAN_HOLD_S - 1e-9):
             q_hold, _ = plan.state_at(t)
             q_hold = np.clip(q_hold, self._lower, self._upper)
             V_WGoal = np.array(self._goal_velocity.Eval(context))
@@ -557,12 +596,53 @@ class GlobalPlanController(LeafSystem):
                     horizon_s=horizon,
                     last_total_s=charged + path.end_time(), t_clock=t + charged,
                     governed_ticks=plan.governed_ticks, obstacle_poses=obstacle_poses,
+                    servo_ticks=plan.servo_ticks,
                 )
+        elif plan.servo is not None or plan.finished(t):
+            plan = self._servo_step(context, plan, t, X_WGoal)
         state.get_mutable_abstract_state(self._plan_index).set_value(
             Shared(self._govern(context, plan, t)))
 
+    def _servo_step(self, context, plan, t, X_WGoal):
+        """``plan`` in its servo phase at t: the pose law's twist on the measured pose (plus
+        the goal's twist), into joint velocities by Drake's differential IK within the
+        joint-speed box (ramped near the position limits), the step from the last velocity
+        shortened to the acceleration bound, as the commander's."""
+        if plan.servo is None:
+            q_end, _ = plan.state_at(t)
+            plan = replace(plan, servo=(t, q_end, np.zeros(self._nq)))
+        t_k, q_k, v_k = plan.servo
+        q = np.clip(q_k + v_k * (t - t_k), self._lower, self._upper)
+        V_WE = saturate_twist(
+            SERVO_GAIN * pose_error_twist(self._measured.Eval(context), X_WGoal)
+            + np.asarray(self._goal_velocity.Eval(context)))
+        v_target = np.zeros(self._nq)
+        if np.all(np.isfinite(V_WE)) and np.all(np.isfinite(q)):
+            plant_context = self._plant_scratch.Eval(context)
+            self._plant.SetPositions(plant_context, q)
+            J = self._plant.CalcJacobianSpatialVelocity(
+                plant_context, JacobianWrtVariable.kV, self._frame_E, np.zeros(3),
+                self._plant.world_frame(), self._plant.world_frame())
+            v_lo, v_hi, _, _ = safety.joint_velocity_bounds(q, self._servo_limits)
+            params = DifferentialInverseKinematicsParameters(self._nq, self._nq)
+            params.set_time_step(self._period)
+            params.set_joint_position_limits((self._lower, self._upper))
+            params.set_joint_velocity_limits((v_lo, v_hi))
+            result = DoDifferentialInverseKinematics(q, v_k, V_WE, J, params)
+            v = np.asarray(result.joint_velocities).ravel()
+            if (result.status != DifferentialInverseKinematicsStatus.kNoSolutionFound
+                    and np.all(np.isfinite(v))):
+                v_target = np.clip(v, v_lo, v_hi)
+        if self._scale.HasValue(context):
+            v_target = float(np.clip(self._scale.Eval(context)[0], 0.0, 1.0)) * v_target
+        step = v_target - v_k
+        v = v_k + safety.acceleration_fraction(step, self._period, MAX_JOINT_ACCELERATION) * step
+        return replace(plan, servo=(t, q, v), servo_ticks=plan.servo_ticks + 1)
+
     def _govern(self, context, plan, t):
         """``plan`` with its clock restarted at t and the rate for the next tick."""
+        if plan.servo is not None:
+            return plan
         if plan.path is None or t < plan.t_exec or plan.finished(t):
             return plan
         s = plan.path_time(t)
