@@ -198,6 +198,26 @@ class GoalFilterConfig:
 
 
 @dc.dataclass(kw_only=True)
+class BaselineGains:
+    """The baselines' tuned parameters, in the scenario so that a sweep can set them
+    (``--override baselines.pbvs_gain=6``) as it sets ``dct_tracker:``'s; each method's
+    module says how its default was chosen."""
+
+    pbvs_gain: float = 4.0
+    """lambda (1/s) of ``pbvs`` and ``pbvs-ff``."""
+    ibvs_gain: float = 10.0
+    """lambda (1/s) of ``ibvs``'s feature-residual law."""
+    predictive_smoothness: float = 0.02
+    """``predictive``'s weight on |V_k - V_k-1|^2 against |e_k|^2 (m, rad)."""
+    predictive_terminal_weight: float = 5.0
+    """``predictive``'s weight of the horizon's last error."""
+    global_plan_servo_gain: float = 4.0
+    """lambda (1/s) of ``global-plan``'s servo phase."""
+    global_plan_replan_hold_s: float = 0.1
+    """How long (s) a deviation must hold before ``global-plan`` replans."""
+
+
+@dc.dataclass(kw_only=True)
 class DctTrackerConfig:
     """Our tracker's improvements over the paper's DCT (method ``dct``; ``dct-paper`` ignores
     this section). Each can be switched off, which is what the ablation methods do.
@@ -428,6 +448,7 @@ class Scenario:
     paper's version, ``dct-paper``, and ``dct-no-filter``). Set (here or ``--estimator``): the
     same for every method of the trial."""
     goal_filter: GoalFilterConfig = dc.field(default_factory=GoalFilterConfig)
+    baselines: BaselineGains = dc.field(default_factory=BaselineGains)
 
     @property
     def demonstration_path(self) -> Path:
@@ -1028,6 +1049,16 @@ SCENARIO_RANGES = [
           why="lag beyond which the time scaling only slows down"),
     Bound("dct_tracker.rotation_weight", 0.0, 10.0, "m/rad",
           why="0: the paper's position-only distance in the rule"),
+    Bound("baselines.pbvs_gain", 0.0, 100.0, "1/s", lo_open=True,
+          why="above the control rate the law overshoots within a tick"),
+    Bound("baselines.ibvs_gain", 0.0, 100.0, "1/s", lo_open=True,
+          why="above the control rate the law overshoots within a tick"),
+    Bound("baselines.predictive_smoothness", 0.0, 100.0, why="a weight of the QP's cost"),
+    Bound("baselines.predictive_terminal_weight", 0.0, 1000.0, why="a weight of the QP's cost"),
+    Bound("baselines.global_plan_servo_gain", 0.0, 100.0, "1/s", lo_open=True,
+          why="above the control rate the law overshoots within a tick"),
+    Bound("baselines.global_plan_replan_hold_s", 0.0, 5.0, "s",
+          why="0: replan on the first deviating tick"),
     Rule("estimator", _check_estimator, "unset, `filtered` or `raw`",
          "the goal estimate every method reads"),
     Bound("goal_filter.disagreement_frames", 1, 300, integer=True,

@@ -39,15 +39,16 @@ and independent of the machine's load (the wall-clock times are kept as diagnost
 
 Replanning, with hysteresis: while a plan executes, when the goal deviates from the plan's
 constant-velocity expectation by more than ``REPLAN_DISTANCE_M`` (2 cm) or
-``REPLAN_ANGLE_RAD`` (10 deg) for ``REPLAN_HOLD_S`` (0.1 s, 3 camera frames) without a
+``REPLAN_ANGLE_RAD`` (10 deg) for ``replan_hold_s`` (0.1 s, 3 camera frames) without a
 break, so one bad frame does not restart the arm. A replan stops the arm where it is
 commanded to be. Once a plan has finished, a servo phase holds the goal, as a planner's
 pipeline hands over to a servo for the last centimetres: the pose law of pbvs
-(``SERVO_GAIN``, plus the goal's estimated twist) on the measured grasp pose, turned into
+(``servo_gain`` 4 1/s, plus the goal's estimated twist) on the measured grasp pose, turned into
 joint velocities by Drake's ``DoDifferentialInverseKinematics`` within the joint-speed box
 (ramped near the position limits), each step bounded by the commander's acceleration bound
 and scaled by ``velocity_scale``. It replans when the goal has been farther than the
-replanning thresholds from the measured grasp pose for ``REPLAN_HOLD_S``. (Before the servo
+replanning thresholds from the measured grasp pose for ``replan_hold_s``. Both are in the
+scenario's ``baselines:`` section (``scenario.BaselineGains``). (Before the servo
 phase, a finished plan replanned whenever the raw goal was 5 mm / 1 deg off the gripper:
 7.75 controller-caused band exits per trial and 1 success in 200 with the learned-keypoint
 detector.)
@@ -102,10 +103,6 @@ RANDOM_VIA_SCALE_RAD = 0.5
 EDGE_STEP_RAD = 0.02
 REPLAN_DISTANCE_M = 0.02
 REPLAN_ANGLE_RAD = np.deg2rad(10.0)
-REPLAN_HOLD_S = 0.1
-"""A deviation must persist this long (s; 3 camera frames at 30 Hz) before it replans."""
-SERVO_GAIN = 4.0
-"""lambda (1/s) of the servo phase's pose law (pbvs's)."""
 MAX_PREDICTION_S = 1.0
 MIN_SEGMENT_S = 0.05
 # Peaks of the minimum-jerk blend's first and second derivatives: max d/dtau and
@@ -475,8 +472,11 @@ class GlobalPlanController(LeafSystem):
     """
 
     def __init__(self, *, planner, period_s, max_joint_speed, position_limits,
-                 charged_planning_time_s=None, plant=None, tracking_model=None):
+                 charged_planning_time_s=None, plant=None, tracking_model=None,
+                 servo_gain=4.0, replan_hold_s=0.1):
         super().__init__()
+        self._servo_gain = float(servo_gain)
+        self._replan_hold_s = float(replan_hold_s)
         self._planner = planner
         self._cap = float(max_joint_speed)
         self._lower, self._upper = (np.asarray(x, dtype=float) for x in position_limits)
@@ -574,7 +574,7 @@ class GlobalPlanController(LeafSystem):
         off_since = (t if plan.off_since is None else plan.off_since) if off else None
         plan = replace(plan, off_since=off_since)
         # A first plan (or one after a failure) at once; a replan once the deviation held.
-        if off and (plan.path is None or t - off_since >= REPLAN_HOLD_S - 1e-9):
+        if off and (plan.path is None or t - off_since >= self._replan_hold_s - 1e-9):
             q_hold, _ = plan.state_at(t)
             q_hold = np.clip(q_hold, self._lower, self._upper)
             V_WGoal = np.array(self._goal_velocity.Eval(context))
@@ -614,7 +614,7 @@ class GlobalPlanController(LeafSystem):
         t_k, q_k, v_k = plan.servo
         q = np.clip(q_k + v_k * (t - t_k), self._lower, self._upper)
         V_WE = saturate_twist(
-            SERVO_GAIN * pose_error_twist(self._measured.Eval(context), X_WGoal)
+            self._servo_gain * pose_error_twist(self._measured.Eval(context), X_WGoal)
             + np.asarray(self._goal_velocity.Eval(context)))
         v_target = np.zeros(self._nq)
         if np.all(np.isfinite(V_WE)) and np.all(np.isfinite(q)):
@@ -711,6 +711,8 @@ def make_plan_controller_diagram(inputs, *, name, controller_class, planner):
             position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
             plant=plant,
             tracking_model=tracking_model(inputs),
+            servo_gain=scenario.baselines.global_plan_servo_gain,
+            replan_hold_s=scenario.baselines.global_plan_replan_hold_s,
         ),
     )
     builder.ExportInput(controller.GetInputPort("X_WGoal"), "X_WGoal")

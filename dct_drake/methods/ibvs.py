@@ -1,25 +1,28 @@
 """Image-based visual servoing baseline (``ibvs``), the RTMPose4VSG category.
 
-The target's keypoints (input ``keypoints_W``: the 8 box corners in world from the perception
-side, the accepted frame's RANSAC/reprojection inliers only, NaN elsewhere, the same ones
-dct-keypoint gets) are servoed in the image of the wrist camera ``camera_color_frame``: the
-pixel residual ``s - s*`` goes to a camera twist through the pseudo-inverse of the
-point-feature interaction matrix with the measured depth, ``V_C = -lambda L^+ (s - s*)``,
-which is then moved to the grasp frame and saturated to the Cartesian limits (0.5 m/s,
-1.74 rad/s; one common scale on the whole twist, ``dct_drake.saturation``) before the shared
-differential-IK commander. ``s*`` are the keypoints' pixels with the grasp frame at the goal
-(fixed by the grasp offset and the camera mount); the perception side labels the keypoints by
-the box symmetry nearest the gripper (``goal.resolve_symmetry``), so ``s*`` corresponds to
-the same resolved goal the other methods get, at most a 45 deg turn away. There is no
-trajectory constraint: the features move straight toward ``s*`` in the image. The grasp goal
-``X_WGoal`` is not used: IBVS servos on the keypoints alone (the port is kept for the common
-method interface). Fewer than 4 measured keypoints command no motion.
+The target's keypoints (input ``keypoints_W``: the 8 box corners in world, the same ones
+dct-keypoint gets; with the filtered goal the model corners at the shared estimate's target
+pose, with the raw goal the last accepted frame's RANSAC/reprojection inliers, NaN
+elsewhere; ``dct_drake.systems.goal_estimation``) are servoed in the image of the wrist
+camera ``camera_color_frame``: the pixel residual ``s - s*`` goes to a camera twist through
+the pseudo-inverse of the point-feature interaction matrix with the measured depth, ``V_C =
+-lambda L^+ (s - s*)``, which is then moved to the grasp frame and saturated to the
+Cartesian limits (0.5 m/s, 1.74 rad/s; one common scale on the whole twist,
+``dct_drake.saturation``) before the shared differential-IK commander. ``s*`` are the
+keypoints' pixels with the grasp frame at the goal (fixed by the grasp offset and the
+camera mount); the perception side labels the keypoints by the box symmetry nearest the
+gripper (``goal.resolve_symmetry``), so ``s*`` corresponds to the same resolved goal the
+other methods get, at most a 45 deg turn away. There is no trajectory constraint: the
+features move straight toward ``s*`` in the image. The grasp goal ``X_WGoal`` is not used:
+IBVS servos on the keypoints alone (the port is kept for the common method interface).
+Fewer than 4 measured keypoints command no motion.
 
 Parameter, tuned once on the suite's starts and fixed for every trial:
 
-- ``GAIN = 10.0`` 1/s (lambda). Swept with ``scripts/ibvs_gain_sweep.py`` on
-  rotation_slow_yaw, translation_fast_sideways and mixed_steps_sine (the scenarios IBVS
-  failed before the symmetry rule), seeds 0 and 1, 8 s trials, marker camera:
+- lambda, ``baselines.ibvs_gain`` (``scenario.BaselineGains``), 10.0 1/s. Swept with
+  ``scripts/ibvs_gain_sweep.py`` on rotation_slow_yaw, translation_fast_sideways and
+  mixed_steps_sine (the scenarios IBVS failed before the symmetry rule), seeds 0 and 1, 8 s
+  trials, marker camera:
 
   ============  ======  ========  =======
   gain (1/s)    SR (%)  Dur. (s)  PE (mm)
@@ -44,8 +47,6 @@ from dct_drake.methods.common import add_diff_ik, camera_in_gripper, export_diff
 from dct_drake.systems.baselines import IbvsController
 from dct_drake.target_motion import box_corners
 
-GAIN = 10.0
-"""lambda (1/s) of the feature-residual law."""
 
 
 def make_ibvs_controller(inputs):
@@ -56,7 +57,7 @@ def make_ibvs_controller(inputs):
     law = builder.AddNamedSystem(
         "ibvs",
         IbvsController(
-            gain=GAIN,
+            gain=scenario.baselines.ibvs_gain,
             X_EC=camera_in_gripper(inputs),
             X_TG=scenario.grasp_offset.GetDeterministicValue(),
             p_TK=box_corners(scenario.target.size),

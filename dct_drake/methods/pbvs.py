@@ -14,9 +14,9 @@ the shared goal estimate's (``dct_drake.systems.goal_estimation``); with the raw
 Parameters, tuned once on a static and on the mixed-disturbance scenario and fixed for every
 trial:
 
-- ``GAIN = 4.0`` 1/s (lambda): the largest of 2, 3, 4, 5 and 8 with no overshoot/oscillation
-  event on the mixed scenario (5 and 8 had one); over most of the approach the joint speed
-  cap, not lambda, sets the speed.
+- lambda, ``baselines.pbvs_gain`` (``scenario.BaselineGains``), 4.0 1/s: the largest of 2,
+  3, 4, 5 and 8 with no overshoot/oscillation event on the mixed scenario (5 and 8 had
+  one); over most of the approach the joint speed cap, not lambda, sets the speed.
 - with the raw goal, the alpha-beta gain ``common.RAW_GOAL_VELOCITY_ALPHA = 0.3``: of 0.1,
   0.2 and 0.3, it lagged the 0.5 Hz sine least (mean error in 3.5-5 s of the mixed scenario
   2.0 mm against 6.7 mm with 0.1, at lambda 3). The price: a 3 cm step in the goal kicks the
@@ -28,13 +28,12 @@ from pydrake.systems.framework import DiagramBuilder
 from dct_drake.methods.common import add_diff_ik, connect_goal_velocity, export_diff_ik
 from dct_drake.systems.baselines import PbvsController
 
-GAIN = 4.0
-"""lambda (1/s) of both PBVS variants."""
 
 
 def _make(inputs, *, feedforward):
     builder = DiagramBuilder()
-    law = builder.AddNamedSystem("pbvs", PbvsController(gain=GAIN))
+    law = builder.AddNamedSystem("pbvs", PbvsController(
+        gain=inputs.scenario.baselines.pbvs_gain))
     diff_ik = add_diff_ik(builder, inputs)
     builder.ExportInput(law.GetInputPort("X_WGoal"), "X_WGoal")
     builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")

@@ -11,7 +11,8 @@ predicted goal in position and orientation (the residual linearised as
 Parameters, tuned once and fixed for every trial:
 
 - horizon ``NUM_STEPS = 10`` steps of ``STEP_S = 0.05`` s (0.5 s), terminal weight 5,
-  smoothness weight 0.02 (on |V_k - V_{k-1}|^2, against |e_k|^2 in m and rad);
+  smoothness weight 0.02 (on |V_k - V_{k-1}|^2, against |e_k|^2 in m and rad; both in the
+  scenario's ``baselines:`` section, ``scenario.BaselineGains``);
 - bounds per component: 0.5 m/s, 1.74 rad/s (the Gen3's Cartesian limits), 2 m/s^2,
   6 rad/s^2, the first step's against the previous command over one control period;
 
@@ -24,27 +25,28 @@ A solve takes about 0.6 ms (median) on this machine.
 from pydrake.systems.framework import DiagramBuilder
 
 from dct_drake.methods.common import add_diff_ik, connect_goal_velocity, export_diff_ik
+from dct_drake.scenario import BaselineGains
 from dct_drake.systems.baselines import HorizonQp, PredictiveController
 
 NUM_STEPS = 10
 STEP_S = 0.05
-TERMINAL_WEIGHT = 5.0
-SMOOTHNESS = 0.02
 MAX_LINEAR_ACCELERATION = 2.0
 """m/s^2, per component."""
 MAX_ANGULAR_ACCELERATION = 6.0
 """rad/s^2, per component."""
 
 
-def make_horizon_qp(period_s, qp_class=HorizonQp):
+def make_horizon_qp(period_s, qp_class=HorizonQp, *, gains=None):
     """The predictive baseline's QP (``qp_class``, a ``HorizonQp``) with the documented
-    parameters."""
+    parameters, the weights of ``gains`` (a ``scenario.BaselineGains``; default its
+    defaults)."""
+    gains = BaselineGains() if gains is None else gains
     return qp_class(
         num_steps=NUM_STEPS,
         step_s=STEP_S,
         period_s=period_s,
-        terminal_weight=TERMINAL_WEIGHT,
-        smoothness=SMOOTHNESS,
+        terminal_weight=gains.predictive_terminal_weight,
+        smoothness=gains.predictive_smoothness,
         max_linear_acceleration=MAX_LINEAR_ACCELERATION,
         max_angular_acceleration=MAX_ANGULAR_ACCELERATION,
     )
@@ -54,7 +56,8 @@ def make_predictive_controller(inputs):
     """Goal-velocity estimate, constant-velocity prediction, short-horizon QP."""
     period = 1.0 / inputs.scenario.control_rate_hz
     return make_predictive_diagram(
-        inputs, PredictiveController(qp=make_horizon_qp(period), period_s=period),
+        inputs, PredictiveController(
+            qp=make_horizon_qp(period, gains=inputs.scenario.baselines), period_s=period),
         name="predictive")
 
 

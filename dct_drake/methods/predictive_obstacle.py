@@ -322,16 +322,17 @@ class ObstaclePredictiveController(PredictiveController):
             discrete_state.set_value(self._motion_index, self._motion(context).ravel())
 
 
-def make_constrained_horizon_qp(period_s):
-    """The ``predictive`` QP's parameters, with the clearance rows."""
-    return make_horizon_qp(period_s, ConstrainedHorizonQp)
+def make_constrained_horizon_qp(period_s, *, gains=None):
+    """The ``predictive`` QP's parameters (the weights of ``gains``, a
+    ``scenario.BaselineGains``), with the clearance rows."""
+    return make_horizon_qp(period_s, ConstrainedHorizonQp, gains=gains)
 
 
 def make_predictive_obstacle_controller(inputs):
     """``predictive`` with signed-distance velocity-damper constraints."""
     period = 1.0 / inputs.scenario.control_rate_hz
     law = ObstaclePredictiveController(
-        qp=make_constrained_horizon_qp(period),
+        qp=make_constrained_horizon_qp(period, gains=inputs.scenario.baselines),
         clearance=ClearanceModel(inputs.scenario),
         period_s=period,
         nq=inputs.plant.num_positions(inputs.model_instance),
