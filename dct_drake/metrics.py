@@ -75,6 +75,22 @@ Definitions (the README quotes these):
   penetration set) or ``target_contact``.
 - ``success``: settled (``duration_s`` finite, and held for at least ``min_hold_s``), the grasp
   held for ``grasp_hold_s``, no collision (environment or target) and the target never lost.
+- Success at other tolerances (``success_p5mm``, ``success_p15mm``, ``success_ape003``,
+  ``success_ape008``; ``SUCCESS_TOLERANCES``): ``success`` recomputed with the grasp
+  tolerance replaced, everything else as it is: the position tolerance 5 or 15 mm with the
+  scenario's APE tolerance, or the APE tolerance 0.03 or 0.08 with the scenario's position
+  tolerance. The tolerance enters wherever ``success`` uses it: settling, the hold, and the
+  grasp pose of ``target_contact``. With the default tolerances (10 mm, APE 0.05) ``success``
+  is the middle of both rows. One success rate at one tolerance can rank methods by how
+  close to the edge their final error sits; the rows show whether a ranking holds.
+- Tracking error (``tracking_error_mm``, ``tracking_error_max_mm``): the mean and the
+  largest position-error norm (mm) over the tracking window, the samples from the first one
+  inside the band (``|e| <= overshoot_band_m``) up to ``t <= disturbance_end_s``: the
+  precision while the target moves, once the gripper has caught up with it. NaN (JSON
+  ``null``) when the window is empty (the gripper never entered the band before the last
+  disturbance ended, or the target never moved). ``position_error_mm`` is taken over the
+  last second, after the target stopped: a method that waits, or averages its estimate
+  longer, wins it without tracking any better.
 - ``realtime_factor``: simulated duration ``t_end - t_0`` divided by the wall-clock time.
 """
 
@@ -90,6 +106,15 @@ passes), success needs the grasp hold, target contact away from the grasp pose c
 
 GRASP_HOLD_S = 0.5
 """How long (s) the gripper must stay within the grasp tolerance for the grasp to close."""
+
+SUCCESS_TOLERANCES = {
+    "success_p5mm": (0.005, None),
+    "success_p15mm": (0.015, None),
+    "success_ape003": (None, 0.03),
+    "success_ape008": (None, 0.08),
+}
+"""The other grasp tolerances success is recomputed at: TrialMetrics field -> (position
+tolerance (m), APE tolerance), None for the scenario's own."""
 
 EXIT_CAUSE_WINDOW_S = 0.1
 """Window (s) before a band exit over which its cause is decided: ten control ticks at
@@ -282,6 +307,74 @@ def target_contacts(gripper_target_distance, arm_target_distance, at_grasp):
     return contact
 
 
+def tracking_window(t, error, band, end_s):
+    """Per sample: in the tracking window, from the first sample with ``error <= band`` up to
+    ``t <= end_s`` (s; 1 ns allowance for round-off). All False when the error never enters
+    the band."""
+    t = np.asarray(t, dtype=float)
+    inside = np.asarray(error, dtype=float) <= band
+    if not inside.any():
+        return np.zeros(t.shape, dtype=bool)
+    first = int(np.argmax(inside))
+    return (np.arange(len(t)) >= first) & (t <= end_s + 1e-9)
+
+
+def tracking_error(t, error, band, end_s):
+    """``(mean, max)`` of ``error`` over ``tracking_window``; ``(nan, nan)`` when it is
+    empty."""
+    window = tracking_window(t, error, band, end_s)
+    if not window.any():
+        return math.nan, math.nan
+    values = np.asarray(error, dtype=float)[window]
+    return float(values.mean()), float(values.max())
+
+
+@dataclass(frozen=True, kw_only=True)
+class GraspOutcome:
+    """What ``success`` is made of at one grasp tolerance (module docstring)."""
+
+    settle_t: float
+    """Time (s, on the log's clock) after which both errors stay within the tolerance;
+    ``math.inf`` when the last sample is outside."""
+    settled: bool
+    held_s: float
+    grasp_held: bool
+    target_contact: bool
+    success: bool
+
+
+def grasp_outcome(log, e_norm, ape_t, *, position_tolerance_m, orientation_tolerance,
+                  min_hold_s, grasp_hold_s):
+    """The GraspOutcome of ``log`` (its position-error norms ``e_norm`` (m) and APEs ``ape_t``
+    per sample) at the tolerances given; the one definition of ``success`` at any of them."""
+    t = log.t
+    settle_t = max(
+        settling_time(t, e_norm, position_tolerance_m),
+        settling_time(t, ape_t, orientation_tolerance),
+    )
+    settled = math.isfinite(settle_t) and (t[-1] - settle_t >= min_hold_s)
+    held_s = held_time(t, settle_t) if settled else 0.0
+    grasp_held = settled and held_s >= grasp_hold_s
+    at_grasp = (e_norm <= position_tolerance_m) & (ape_t <= orientation_tolerance)
+    target_contact = bool(np.any(
+        target_contacts(log.gripper_target_distance, log.arm_target_distance, at_grasp)
+    ))
+    environment_collision = bool(log.collision is not None and np.any(log.collision))
+    target_lost = bool(log.target_lost is not None and np.any(log.target_lost))
+    return GraspOutcome(
+        settle_t=float(settle_t), settled=bool(settled), held_s=float(held_s),
+        grasp_held=bool(grasp_held), target_contact=target_contact,
+        success=bool(grasp_held and not (environment_collision or target_contact)
+                     and not target_lost),
+    )
+
+
+def _mm(x):
+    """``x`` (m) in mm; NaN as ``math.nan`` itself, which ``from_dict`` also gives: dataclass
+    equality compares fields in a tuple, identity first, so equal metrics stay equal."""
+    return math.nan if math.isnan(x) else 1e3 * x
+
+
 def _max_abs(x):
     return None if x is None else float(np.max(np.abs(x)))
 
@@ -386,6 +479,15 @@ class TrialMetrics:
     seed: int | None = None
     success: bool
     """Settled, grasp held, no collision (environment or target), target never lost."""
+    success_p5mm: bool | None = None
+    """``success`` at a 5 mm position tolerance (``SUCCESS_TOLERANCES``); None in a record
+    written before these fields existed."""
+    success_p15mm: bool | None = None
+    """``success`` at a 15 mm position tolerance."""
+    success_ape003: bool | None = None
+    """``success`` at an APE tolerance of 0.03."""
+    success_ape008: bool | None = None
+    """``success`` at an APE tolerance of 0.08."""
     settled: bool
     duration_s: float
     """Settling time (s) from the first sample; ``math.inf`` when not settled."""
@@ -397,6 +499,11 @@ class TrialMetrics:
     """Mean position-error norm over the last second (mm)."""
     position_error_xyz_mm: tuple[float, float, float]
     """Mean |e_x|, |e_y|, |e_z| over the last second (mm)."""
+    tracking_error_mm: float = math.nan
+    """Mean position-error norm over the tracking window, from the first entry into the band
+    to ``disturbance_end_s`` (mm); NaN when the window is empty (or in an older record)."""
+    tracking_error_max_mm: float = math.nan
+    """Largest position-error norm over the same window (mm); NaN when it is empty."""
     ape: float
     """APE at the last sample."""
     overshoot_oscillation: int
@@ -467,7 +574,7 @@ class TrialMetrics:
         data = dict(data)
         if data.get("duration_s", 0.0) is None:
             data["duration_s"] = math.inf
-        for key in ("position_error_mm", "ape"):
+        for key in ("position_error_mm", "ape", "tracking_error_mm", "tracking_error_max_mm"):
             if key in data and data[key] is None:
                 data[key] = math.nan
         if "position_error_xyz_mm" in data:
@@ -506,8 +613,10 @@ def compute_metrics(
     """Computes the TrialMetrics of ``log`` (a TrialLog); definitions in the module docstring.
 
     ``position_tolerance_m`` (m) and ``orientation_tolerance`` (APE) define settling and the
-    grasp pose; ``overshoot_band_m`` (m) the oscillation band and the overshoot margin;
-    ``disturbance_end_s`` (s, on the log's clock) the end of the last disturbance;
+    grasp pose (``SUCCESS_TOLERANCES`` adds others); ``overshoot_band_m`` (m) the
+    oscillation band, the overshoot margin and the start of the tracking window;
+    ``disturbance_end_s`` (s, on the log's clock) the end of the last disturbance and of the
+    tracking window;
     ``final_window_s`` (s) the window of the final errors; ``min_hold_s`` (s) how long the
     gripper must stay settled before the end for the trial to count as settled;
     ``grasp_hold_s`` (s) how long it must stay for the grasp to hold (success);
@@ -524,14 +633,20 @@ def compute_metrics(
     e_norm = np.linalg.norm(e, axis=-1)
     ape_t = ape(log.R_WGoal, log.R_WG)
 
-    settle_t = max(
-        settling_time(t, e_norm, position_tolerance_m),
-        settling_time(t, ape_t, orientation_tolerance),
-    )
-    settled = math.isfinite(settle_t) and (t[-1] - settle_t >= min_hold_s)
-    duration_s = settle_t - t[0] if settled else math.inf
-    held_s = held_time(t, settle_t) if settled else 0.0
-    grasp_held = settled and held_s >= grasp_hold_s
+    def outcome(position_tolerance_m, orientation_tolerance):
+        return grasp_outcome(log, e_norm, ape_t, position_tolerance_m=position_tolerance_m,
+                             orientation_tolerance=orientation_tolerance,
+                             min_hold_s=min_hold_s, grasp_hold_s=grasp_hold_s)
+
+    grasp = outcome(position_tolerance_m, orientation_tolerance)
+    duration_s = grasp.settle_t - t[0] if grasp.settled else math.inf
+    success_at = {
+        name: outcome(position_tolerance_m if p is None else p,
+                      orientation_tolerance if a is None else a).success
+        for name, (p, a) in SUCCESS_TOLERANCES.items()
+    }
+    tracking_mean_m, tracking_max_m = tracking_error(t, e_norm, overshoot_band_m,
+                                                     disturbance_end_s)
 
     exits, target_caused = band_exit_causes(
         t, log.p_WG, log.p_WGoal, overshoot_band_m, window_s=exit_cause_window_s
@@ -542,10 +657,6 @@ def compute_metrics(
     )
     goal_passes = count_gripper_passes(log.p_WG, log.p_WGoal, overshoot_band_m)
 
-    at_grasp = (e_norm <= position_tolerance_m) & (ape_t <= orientation_tolerance)
-    target_contact = bool(np.any(
-        target_contacts(log.gripper_target_distance, log.arm_target_distance, at_grasp)
-    ))
     clearances = [d for d in (log.gripper_target_distance, log.arm_target_distance)
                   if d is not None]
     min_target_clearance_mm = (
@@ -557,7 +668,7 @@ def compute_metrics(
     if log.obstacle_distance is not None and np.isfinite(np.min(log.obstacle_distance)):
         min_obstacle_distance_m = float(np.min(log.obstacle_distance))
     environment_collision = bool(log.collision is not None and np.any(log.collision))
-    collision = environment_collision or target_contact
+    collision = environment_collision or grasp.target_contact
     target_lost = bool(log.target_lost is not None and np.any(log.target_lost))
 
     sim_duration_s = float(t[-1] - t[0])
@@ -570,13 +681,16 @@ def compute_metrics(
         scenario=scenario,
         method=method,
         seed=None if seed is None else int(seed),
-        success=grasp_held and not collision and not target_lost,
-        settled=bool(settled),
+        success=grasp.success,
+        **success_at,
+        settled=grasp.settled,
         duration_s=float(duration_s),
-        held_s=float(held_s),
-        grasp_held=bool(grasp_held),
+        held_s=grasp.held_s,
+        grasp_held=grasp.grasp_held,
         position_error_mm=float(1e3 * window_mean(t, e_norm, window_s=final_window_s)),
         position_error_xyz_mm=tuple(float(v) for v in xyz_mm),
+        tracking_error_mm=_mm(tracking_mean_m),
+        tracking_error_max_mm=_mm(tracking_max_m),
         ape=float(ape_t[-1]),
         overshoot_oscillation=int(exits.size),
         band_exits_target=band_exits_target,
@@ -586,7 +700,7 @@ def compute_metrics(
         disturbance_end_s=float(disturbance_end_s),
         collision=collision,
         environment_collision=environment_collision,
-        target_contact=target_contact,
+        target_contact=grasp.target_contact,
         min_target_clearance_mm=min_target_clearance_mm,
         min_obstacle_distance_m=min_obstacle_distance_m,
         target_lost=target_lost,

@@ -12,6 +12,7 @@ from dct_drake.metrics import (
     EXIT_CAUSE_WINDOW_S,
     GRASP_HOLD_S,
     METRICS_VERSION,
+    SUCCESS_TOLERANCES,
     TrialLog,
     TrialMetrics,
     ape,
@@ -26,6 +27,8 @@ from dct_drake.metrics import (
     settling_time,
     split_error_change,
     target_contacts,
+    tracking_error,
+    tracking_window,
     window_mean,
 )
 
@@ -602,3 +605,140 @@ def test_version_1_records_are_refused_with_a_reason():
     data["band_exits"] = 0
     with pytest.raises(ValueError, match="version-1 definitions"):
         TrialMetrics.from_dict(data)
+
+
+# --- Success at other tolerances. -------------------------------------------------------------
+
+
+def _rest_log(error_m, *, theta=0.0, gripper_contact=None):
+    """A 3 s log on a 10 ms grid (t = k / 100): the gripper 50 mm from the goal until 0.5 s,
+    then ``error_m`` (m, one value or per sample) from it along x, tilted by ``theta`` (rad)
+    about y throughout; the gripper touches the target (-1 mm) on ``gripper_contact``."""
+    t = np.arange(300) / 100.0
+    error = np.where(t < 0.5, 0.05, error_m)
+    R_WG = np.broadcast_to(_rotation(theta, [0, 1, 0]), (300, 3, 3))
+    gripper = np.full(300, 0.05)
+    if gripper_contact is not None:
+        gripper[gripper_contact] = -0.001
+    return _make_log(t, _along_x(error), R_WG=R_WG, gripper_target_distance=gripper,
+                     arm_target_distance=np.full(300, 0.05))
+
+
+def _success_row(metrics):
+    return {name: getattr(metrics, name) for name in ("success", *SUCCESS_TOLERANCES)}
+
+
+def test_success_tolerances_are_the_documented_four():
+    assert SUCCESS_TOLERANCES == {"success_p5mm": (0.005, None), "success_p15mm": (0.015, None),
+                                  "success_ape003": (None, 0.03), "success_ape008": (None, 0.08)}
+
+
+def test_position_error_of_7mm_succeeds_at_10_and_15mm_not_at_5mm():
+    metrics = compute_metrics(_rest_log(0.007))
+    assert metrics.position_error_mm == pytest.approx(7.0)
+    assert _success_row(metrics) == {"success": True, "success_p5mm": False,
+                                     "success_p15mm": True, "success_ape003": True,
+                                     "success_ape008": True}
+    # 12 mm: only the 15 mm tolerance.
+    assert _success_row(compute_metrics(_rest_log(0.012))) == {
+        "success": False, "success_p5mm": False, "success_p15mm": True,
+        "success_ape003": False, "success_ape008": False}
+
+
+def test_ape_of_004_succeeds_at_005_and_008_not_at_003():
+    theta = 2 * math.asin(0.04 / (2 * math.sqrt(2)))  # APE 0.04.
+    metrics = compute_metrics(_rest_log(0.002, theta=theta))
+    assert metrics.ape == pytest.approx(0.04, rel=1e-12)
+    assert _success_row(metrics) == {"success": True, "success_p5mm": True,
+                                     "success_p15mm": True, "success_ape003": False,
+                                     "success_ape008": True}
+
+
+def test_other_tolerances_vary_one_tolerance_and_keep_the_scenarios_other():
+    # A scenario tolerance of 20 mm / APE 0.02 with 12 mm and APE 0.04: the position rows keep
+    # APE 0.02 (fail), the APE rows keep 20 mm (0.03 fails, 0.08 holds).
+    theta = 2 * math.asin(0.04 / (2 * math.sqrt(2)))
+    metrics = compute_metrics(_rest_log(0.012, theta=theta), position_tolerance_m=0.020,
+                              orientation_tolerance=0.02)
+    assert _success_row(metrics) == {"success": False, "success_p5mm": False,
+                                     "success_p15mm": False, "success_ape003": False,
+                                     "success_ape008": True}
+
+
+def test_other_tolerances_apply_to_the_hold_and_the_grasp_pose_of_contact():
+    # 7 mm from 0.5 s to 1 s while the gripper touches the box, then 3 mm: at 10 and 15 mm the
+    # touch is at the grasp pose (a grasp), at 5 mm it pushes the target away from it.
+    error = np.where(np.arange(300) < 100, 0.007, 0.003)
+    metrics = compute_metrics(_rest_log(error, gripper_contact=slice(50, 100)))
+    assert metrics.success and not metrics.target_contact
+    assert (metrics.success_p5mm, metrics.success_p15mm) == (False, True)
+    without_touch = compute_metrics(_rest_log(error))
+    assert without_touch.success_p5mm  # Settled at 5 mm from 1 s, held 2 s.
+    # The hold counts at each tolerance: a 5 mm stay of 0.4 s is too short to close the grasp.
+    short = np.where(np.arange(300) < 260, 0.007, 0.003)
+    assert _success_row(compute_metrics(_rest_log(short)))["success_p5mm"] is False
+    # Collision and target loss fail every tolerance.
+    for extra in ({"collision": True}, {"target_lost": True}):
+        log = _rest_log(0.003)
+        log = _make_log(log.t, log.p_WG, **extra)
+        assert not any(_success_row(compute_metrics(log)).values())
+
+
+# --- Tracking error while the target moves. ----------------------------------------------------
+
+
+def _tracking_log(error_m):
+    t = np.arange(300) / 100.0
+    return _make_log(t, _along_x(error_m))
+
+
+def test_tracking_error_is_the_mean_from_band_entry_to_the_disturbance_end():
+    # Outside (50 mm) until 1 s, then 4 mm for 0.5 s, 12 mm (a band exit) for 0.1 s, 8 mm to
+    # 2 s (the disturbance end, included), 1 mm after it.
+    error = np.empty(300)
+    error[:100], error[100:150], error[150:160], error[160:201], error[201:] = (
+        0.050, 0.004, 0.012, 0.008, 0.001)
+    metrics = compute_metrics(_tracking_log(error), disturbance_end_s=2.0)
+    # 50 samples of 4 mm, 10 of 12 mm, 41 of 8 mm.
+    assert metrics.tracking_error_mm == pytest.approx((50 * 4 + 10 * 12 + 41 * 8) / 101,
+                                                      rel=1e-12)
+    assert metrics.tracking_error_max_mm == pytest.approx(12.0, rel=1e-12)
+    # The last second's PE (t >= 1.99 s) sees mostly the 1 mm after the target stopped.
+    assert metrics.position_error_mm == pytest.approx((2 * 8 + 99 * 1) / 101, rel=1e-12)
+    window = tracking_window(np.arange(300) / 100.0, error, 0.010, 2.0)
+    assert np.flatnonzero(window).tolist() == list(range(100, 201))
+
+
+def test_tracking_error_of_a_log_starting_in_the_band_and_a_constant_error():
+    metrics = compute_metrics(_tracking_log(np.full(300, 0.006)), disturbance_end_s=1.5)
+    assert metrics.tracking_error_mm == pytest.approx(6.0, rel=1e-12)
+    assert metrics.tracking_error_max_mm == pytest.approx(6.0, rel=1e-12)
+    # Entering at the disturbance end exactly: one sample.
+    error = np.where(np.arange(300) < 150, 0.05, 0.002)
+    assert tracking_error(np.arange(300) / 100.0, error, 0.010, 1.5) == pytest.approx(
+        (0.002, 0.002))
+
+
+def test_tracking_error_is_nan_when_the_window_is_empty():
+    late = np.where(np.arange(300) < 250, 0.05, 0.002)  # Enters the band at 2.5 s.
+    static = compute_metrics(_tracking_log(late))  # disturbance_end_s = 0: a static target.
+    ended_before = compute_metrics(_tracking_log(late), disturbance_end_s=2.0)
+    never = compute_metrics(_tracking_log(np.full(300, 0.05)), disturbance_end_s=3.0)
+    for metrics in (static, ended_before, never):
+        assert math.isnan(metrics.tracking_error_mm)
+        assert math.isnan(metrics.tracking_error_max_mm)
+        data = metrics.to_dict()
+        assert data["tracking_error_mm"] is None and data["tracking_error_max_mm"] is None
+        back = TrialMetrics.from_dict(json.loads(json.dumps(data, allow_nan=False)))
+        assert math.isnan(back.tracking_error_mm) and back == metrics
+
+
+def test_records_without_the_new_fields_still_read():
+    metrics = compute_metrics(_tracking_log(np.full(300, 0.006)), disturbance_end_s=1.0)
+    data = metrics.to_dict()
+    assert data["success_p5mm"] is False and data["tracking_error_mm"] == pytest.approx(6.0)
+    for name in (*SUCCESS_TOLERANCES, "tracking_error_mm", "tracking_error_max_mm"):
+        del data[name]
+    old = TrialMetrics.from_dict(data)
+    assert old.success == metrics.success and old.success_p5mm is None
+    assert math.isnan(old.tracking_error_mm) and math.isnan(old.tracking_error_max_mm)

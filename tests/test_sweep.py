@@ -64,7 +64,10 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
         assert row["error"] == ""
         assert float(row["sim_duration_s"]) == pytest.approx(1.0, abs=0.02)
         for column in header:
-            if column in ("error", "duration_s", "min_obstacle_distance_m"):
+            # Empty when so: unsettled, no obstacle, and in 1 s the gripper does not reach the
+            # band (no tracking window).
+            if column in ("error", "duration_s", "min_obstacle_distance_m",
+                          "tracking_error_mm", "tracking_error_max_mm"):
                 continue
             assert row[column] != "", (row["method"], column)
         # Neither scenario has an obstacle: no obstacle distance to report.
@@ -312,6 +315,47 @@ def test_extra_metric_columns_when_present():
     # global-plan has no extra values (and one trial raised): '-'.
     assert lines["global-plan"].endswith("| 2 | - | - | - |")
     assert "`goal_passes`" in text and "% of trials with `target_contact`" in text
+
+
+def test_success_tolerances_and_tracking_error_reach_results_csv_and_table_one(tmp_path):
+    import numpy as np
+
+    from dct_drake.metrics import TrialLog, compute_metrics
+
+    def record(attempt, error_m, *, metrics=True):
+        t = np.arange(300) / 100.0
+        p_WG = np.zeros((300, 3))
+        p_WG[:, 0] = np.where(t < 0.5, 0.05, error_m)
+        eye = np.broadcast_to(np.eye(3), (300, 3, 3))
+        log = TrialLog(t=t, p_WG=p_WG, R_WG=eye, p_WGoal=np.zeros((300, 3)), R_WGoal=eye)
+        values = compute_metrics(log, disturbance_end_s=1.0).to_dict()
+        if not metrics:  # A record of the metrics before these fields.
+            for key in ("success_p5mm", "success_p15mm", "success_ape003", "success_ape008",
+                        "tracking_error_mm", "tracking_error_max_mm"):
+                del values[key]
+        return {"scenario": "a", "category": "mixed", "method": "dct", "attempt": attempt,
+                "seed": attempt, "wall_time_s": 1.0, "error": "", "metrics": values}
+
+    # 7 mm and 3 mm at rest, 3 mm again in an older record.
+    rows = [sweep.record_to_row(record(0, 0.007)), sweep.record_to_row(record(1, 0.003)),
+            sweep.record_to_row(record(2, 0.003, metrics=False))]
+    assert (rows[0]["success_p5mm"], rows[0]["success_p15mm"]) == (False, True)
+    assert rows[0]["tracking_error_mm"] == pytest.approx(7.0)
+    assert rows[2]["success_p5mm"] is None and rows[2]["tracking_error_mm"] is None
+    sweep.write_results_csv(tmp_path / "results.csv", rows)
+    back = sweep.read_results_csv(tmp_path / "results.csv")
+    assert [r["success_p5mm"] for r in back] == [False, True, None]
+    assert back[1]["tracking_error_max_mm"] == pytest.approx(3.0)
+    lines = {line.split("|")[1].strip(): line for line in sweep.format_tables(back).splitlines()
+             if line.startswith("| ")}
+    headers = [h.strip() for h in lines["Method"].split("|")]
+    for header in ("SR 5 mm (%)", "SR 15 mm (%)", "SR APE .03 (%)", "SR APE .08 (%)",
+                   "Track. err. (mm)", "Track. max (mm)"):
+        assert header in headers
+    cells = dict(zip(headers, (c.strip() for c in lines["dct"].split("|"))))
+    # Over the two trials that recorded them: 5 mm 1 of 2, tracking (7 + 3) / 2 mm.
+    assert (cells["SR (%)"], cells["SR 5 mm (%)"], cells["SR 15 mm (%)"]) == ("100", "50", "100")
+    assert cells["Track. err. (mm)"] == "5.00"
 
 
 def test_ablation_table_against_a_reference():

@@ -24,6 +24,12 @@ BASE_METRICS = frozenset({
 results.csv only. Any other metric column present in the rows is an extra column of Table I."""
 
 EXTRA_HEADERS = {
+    "success_p5mm": "SR 5 mm (%)",
+    "success_p15mm": "SR 15 mm (%)",
+    "success_ape003": "SR APE .03 (%)",
+    "success_ape008": "SR APE .08 (%)",
+    "tracking_error_mm": "Track. err. (mm)",
+    "tracking_error_max_mm": "Track. max (mm)",
     "band_exits_after_disturbance": "Exits after dist.",
     "goal_passes": "Goal passes",
     "band_exits_target": "Exits (target)",
