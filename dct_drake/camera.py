@@ -6,7 +6,9 @@ directly Drake's ``X_CT``.
 
 What is modelled, per frame: Gaussian pixel noise on each keypoint, stereo depth noise that grows
 with the square of range (``sigma_Z = s Z^2 / (f B)``, the D400 RMS model), per-keypoint gross
-outliers, whole-frame dropout, a frame rate and a delivery latency. Depth is taken as aligned to
+outliers, whole-frame dropout, a frame rate and a delivery latency. Per trial: a hand-eye
+calibration error (``extrinsic_bias``), the camera pose the perception believes off the true
+one by a fixed rigid transform. Depth is taken as aligned to
 the colour image (as the RealSense SDK's aligned depth stream provides), so a keypoint's depth is
 its camera-frame z. No image is rendered: keypoints are projected geometrically, which is what a
 perfect detector would report before noise.
@@ -16,7 +18,8 @@ detector) and ``learned_keypoints`` (``LearnedKeypointNoise``: a learned keypoin
 larger, time-correlated errors, per-frame confidence, keypoint misses and label swaps).
 
 Every frame's noise is drawn from a generator seeded by ``(seed, frame index)``, so a trial
-replays bit-identically no matter how many other frames or cameras ran before it. The learned
+replays bit-identically no matter how many other frames or cameras ran before it; the
+calibration error from one of its own (``EXTRINSIC_BIAS_SPAWN_KEY``), drawn once. The learned
 profile's AR(1) error also carries the previous frame's error (held in the previous ``Frame``),
 so it replays identically for the same sequence of frames.
 
@@ -34,6 +37,7 @@ import typing
 
 import cv2
 import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 
 from dct_drake.validation import Bound, Rule, check_component, show
@@ -108,6 +112,10 @@ CAMERA_NOISE_RANGES = (
     Bound("dropout_rate", 0.0, 0.9, why="a probability; above 0.9 hardly a frame arrives"),
     Bound("outlier_rate", 0.0, 0.5, why="RANSAC PnP needs a majority of inliers"),
     Bound("outlier_px", 0.0, 1000.0, "px"),
+    Bound("extrinsic_bias_position_m", 0.0, 0.05, "m",
+          why="a hand-eye calibration off by millimetres; 0: exact"),
+    Bound("extrinsic_bias_angle_rad", 0.0, 0.2, "rad",
+          why="a hand-eye calibration off by degrees (0.2 rad is 11 deg); 0: exact"),
 )
 """The ranges of ``CameraNoise`` (``perception.noise`` of a scenario)."""
 
@@ -131,6 +139,12 @@ class CameraNoise:
     """Probability that a keypoint is a gross outlier; above 0 PnP runs RANSAC."""
     outlier_px: float = 40.0
     """Pixel displacement of an outlier, in a uniformly random direction (px)."""
+    extrinsic_bias_position_m: float = 0.0
+    """Hand-eye calibration error, translation: how far (m) the camera origin the perception
+    believes is from the true one, in a direction drawn once per trial (``extrinsic_bias``)."""
+    extrinsic_bias_angle_rad: float = 0.0
+    """Hand-eye calibration error, rotation: the angle (rad) between the believed and the
+    true camera frames, about an axis drawn once per trial."""
 
     def __post_init__(self):
         check_component(self, CAMERA_NOISE_RANGES)
@@ -139,6 +153,41 @@ class CameraNoise:
         """RMS depth error [m] at range ``Z`` [m]: ``s Z^2 / (f B)``."""
         f = self.depth_focal_px if self.depth_focal_px is not None else focal_px
         return self.depth_subpixel_px * np.square(Z) / (f * self.depth_baseline_m)
+
+
+EXTRINSIC_BIAS_SPAWN_KEY = (0xCA11B, 0)
+"""Spawn key of the calibration error's random stream: two entries, so it never equals a
+frame's one-entry key, and not the target's or the obstacles' (``target_motion``,
+``obstacles``)."""
+
+
+def extrinsic_bias(noise: CameraNoise, seed: int) -> RigidTransform | None:
+    """``X_CCb``: the camera frame Cb the perception believes, in the true camera frame C.
+
+    A real wrist camera's hand-eye calibration ``X_EC`` is off by a few mm and a degree, the
+    same error all trial: the perception composes its measurements into the world with
+    ``X_WCb = X_WE X_EC X_CCb`` while the image comes from C. The translation has length
+    ``noise.extrinsic_bias_position_m`` (m) and the rotation angle
+    ``noise.extrinsic_bias_angle_rad`` (rad), along a direction and about an axis uniform on
+    the sphere, drawn from ``seed`` by a generator of their own (``EXTRINSIC_BIAS_SPAWN_KEY``),
+    so the frames' draws do not change. None (no error) when both are 0.
+    """
+    if noise.extrinsic_bias_position_m == 0 and noise.extrinsic_bias_angle_rad == 0:
+        return None
+    rng = np.random.default_rng(
+        np.random.SeedSequence(entropy=int(seed), spawn_key=EXTRINSIC_BIAS_SPAWN_KEY))
+    # A fixed draw layout: the direction, then the axis, whatever the magnitudes.
+    direction, axis = rng.standard_normal((2, 3))
+    direction /= np.linalg.norm(direction)
+    axis /= np.linalg.norm(axis)
+    return RigidTransform(AngleAxis(noise.extrinsic_bias_angle_rad, axis),
+                          noise.extrinsic_bias_position_m * direction)
+
+
+def believed_camera_pose(X_WC: RigidTransform, X_CCb: RigidTransform | None) -> RigidTransform:
+    """``X_WCb = X_WC X_CCb``, the camera pose the perception composes its measurements with
+    (``extrinsic_bias``); ``X_WC`` itself when there is no calibration error."""
+    return X_WC if X_CCb is None else X_WC.multiply(X_CCb)
 
 
 LEARNED_KEYPOINT_NOISE_RANGES = (
@@ -290,7 +339,8 @@ class Frame:
     reprojection_rms_px: float = math.nan
     """RMS reprojection error of the PnP pose over its inliers [px]."""
     X_WC: RigidTransform | None = None
-    """Camera pose at capture, as the robot's kinematics knew it (not a target measurement)."""
+    """Camera pose at capture as the perception believes it (not a target measurement): the
+    kinematics' pose composed with the calibration error (``believed_camera_pose``)."""
     confidence: float = 1.0
     """Detection confidence of the frame in [0, 1] (1 with the marker profile)."""
     detector_error_px: np.ndarray | None = None
@@ -359,7 +409,8 @@ class SimulatedCamera:
     """A wrist camera that measures known target keypoints with noise, dropout and latency.
 
     ``capture`` makes the frame for one capture instant and queues it; ``latest_delivered``
-    returns what the controller may see at a given time.
+    returns what the controller may see at a given time. The frames carry the camera pose
+    with the trial's calibration error (``X_CCb``, from ``noise`` and ``seed``).
     """
 
     def __init__(self, intrinsics: CameraIntrinsics | None = None,
@@ -379,6 +430,8 @@ class SimulatedCamera:
         _require(min_pnp_points >= 4, "SimulatedCamera", "min_pnp_points",
                  f"must be >= 4 (3 points give up to four poses), got {min_pnp_points!r}")
         self.seed = int(seed)
+        self.X_CCb = extrinsic_bias(self.noise, self.seed)
+        """The believed camera frame in the true one (``extrinsic_bias``), or None."""
         self.min_depth_m = float(min_depth_m)
         self.ransac_reprojection_px = float(ransac_reprojection_px)
         self.min_pnp_points = int(min_pnp_points)
@@ -402,7 +455,8 @@ class SimulatedCamera:
 
     def capture(self, t: float, X_WC, p_WK, *, p_TK=None, queue: bool = True,
                 previous: Frame | None | str = "last") -> Frame:
-        """Measures world keypoints ``p_WK`` (n, 3) [m] from camera pose ``X_WC`` at time t.
+        """Measures world keypoints ``p_WK`` (n, 3) [m] from the true camera pose ``X_WC`` at
+        time t (the frame carries the believed one, ``believed_camera_pose``).
 
         ``p_TK`` (n, 3) are the same keypoints in the target frame T (the detector's model);
         given them, the frame also carries the PnP pose ``X_CT``. With ``queue`` the frame is
@@ -465,7 +519,8 @@ class SimulatedCamera:
                       t_delivery=self.scheduler.delivery_time(float(t)),
                       valid=not dropped, uv=uv, depth=depth, p_CK=p_CK,
                       keypoint_valid=keypoint_valid, X_CT=X_CT, pnp_inliers=inliers,
-                      reprojection_rms_px=rms, X_WC=X_WC, confidence=float(confidence),
+                      reprojection_rms_px=rms, X_WC=believed_camera_pose(X_WC, self.X_CCb),
+                      confidence=float(confidence),
                       detector_error_px=error_px)
         self._previous = frame
         if queue:

@@ -43,7 +43,7 @@ import cv2
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from dct_drake.camera import CameraIntrinsics, Frame, back_project
+from dct_drake.camera import CameraIntrinsics, Frame, back_project, believed_camera_pose
 from dct_drake.target_motion import box_corners
 
 ARUCO_DICTIONARY = cv2.aruco.DICT_4X4_100
@@ -460,15 +460,18 @@ class RenderedCamera:
     seed), the sensor's exposure (``rendering.expose``: read noise, gain, clipping), then
     ``MarkerDetector.detect``. Timing (frame index, delivery after the latency) is
     ``camera.FrameScheduler``'s. ``image`` callables are only called for frames not dropped.
+    The frames carry the camera pose the perception believes, with the calibration error
+    ``X_CCb`` (``camera.extrinsic_bias``; None: none), as the analytic camera's do.
     """
 
     def __init__(self, *, detector: MarkerDetector, seed: int, frame_rate_hz: float,
                  latency_s: float, dropout_rate: float = 0.0, exposure_gain: float = 1.0,
-                 image_noise_std: float = 0.0):
+                 image_noise_std: float = 0.0, X_CCb=None):
         from dct_drake.camera import FrameScheduler
 
         self.detector = detector
         self.seed = int(seed)
+        self.X_CCb = X_CCb
         self.dropout_rate = float(dropout_rate)
         self.exposure_gain = float(exposure_gain)
         self.image_noise_std = float(image_noise_std)
@@ -478,10 +481,11 @@ class RenderedCamera:
         return np.random.default_rng(np.random.SeedSequence(entropy=self.seed, spawn_key=(k,)))
 
     def capture(self, t, X_WC, color, depth=None):
-        """The frame captured at t [s] from camera pose ``X_WC``; ``color`` () -> (H, W, 3|4)
-        uint8 and ``depth`` () -> (H, W) [m] give the rendered images. Returns
-        ``(frame, image, detection)``: the exposed image and the ``MarkerDetection`` are None
-        when the frame was dropped."""
+        """The frame captured at t [s] from the true camera pose ``X_WC`` (the frame carries
+        the believed one); ``color`` () -> (H, W, 3|4) uint8 and ``depth`` () -> (H, W) [m]
+        give the rendered images. Returns ``(frame, image, detection)``: the exposed image and
+        the ``MarkerDetection`` are None when the frame was dropped."""
+        X_WC = believed_camera_pose(X_WC, self.X_CCb)
         k = self.scheduler.frame_index(t)
         rng = self.rng(k)
         dropped = rng.random() < self.dropout_rate

@@ -1,5 +1,8 @@
+import math
+
 import numpy as np
 import pytest
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from dct_drake.camera import (
@@ -10,6 +13,7 @@ from dct_drake.camera import (
     LearnedKeypointNoise,
     SimulatedCamera,
     back_project,
+    extrinsic_bias,
     project,
 )
 
@@ -320,3 +324,115 @@ def test_learned_noise_validation_names_the_field():
         LearnedKeypointNoise(correlation=1.0)
     with pytest.raises(ValueError, match=r"LearnedKeypointNoise\.swap_rate"):
         LearnedKeypointNoise(swap_rate=-0.1)
+
+
+# --- The hand-eye calibration error. ----------------------------------------------------------
+
+BIAS = dict(extrinsic_bias_position_m=0.003, extrinsic_bias_angle_rad=math.radians(1.0))
+"""3 mm and 1 degree."""
+
+
+def test_extrinsic_bias_has_the_configured_magnitudes_and_a_direction_per_seed():
+    noise = CameraNoise(**BIAS)
+    X_CCb = extrinsic_bias(noise, 5)
+    assert np.linalg.norm(X_CCb.translation()) == pytest.approx(0.003, rel=1e-14)
+    assert X_CCb.rotation().ToAngleAxis().angle() == pytest.approx(math.radians(1.0), rel=1e-9)
+    # The same seed draws the same error; another seed another direction and axis.
+    again = extrinsic_bias(CameraNoise(**BIAS), 5)
+    np.testing.assert_array_equal(again.GetAsMatrix34(), X_CCb.GetAsMatrix34())
+    other = extrinsic_bias(noise, 6)
+    assert np.linalg.norm(other.translation() - X_CCb.translation()) > 1e-4
+    assert abs(other.rotation().ToAngleAxis().axis() @ X_CCb.rotation().ToAngleAxis().axis()) < 0.999
+    # Over seeds the directions spread over the sphere (mean of 400 unit vectors near 0; its
+    # sd per axis is 1 / sqrt(3 * 400) = 0.029).
+    units = np.array([extrinsic_bias(noise, seed).translation() / 0.003 for seed in range(400)])
+    assert np.abs(units.mean(axis=0)).max() < 0.12
+    # Only one magnitude set: the other part is exact.
+    position_only = extrinsic_bias(CameraNoise(extrinsic_bias_position_m=0.003), 5)
+    np.testing.assert_array_equal(position_only.rotation().matrix(), np.eye(3))
+    np.testing.assert_array_equal(position_only.translation(), X_CCb.translation())
+    # The defaults: no error at all.
+    assert extrinsic_bias(CameraNoise(), 5) is None
+    assert SimulatedCamera(CameraIntrinsics(), CameraNoise(), seed=5).X_CCb is None
+
+
+def test_extrinsic_bias_ranges_name_the_field():
+    with pytest.raises(ValueError, match=r"CameraNoise\.extrinsic_bias_position_m"):
+        CameraNoise(extrinsic_bias_position_m=0.06)
+    with pytest.raises(ValueError, match=r"CameraNoise\.extrinsic_bias_angle_rad"):
+        CameraNoise(extrinsic_bias_angle_rad=-0.01)
+
+
+def _static_view():
+    """A target at rest, a gripper pose E above it and a camera mount X_EC: (X_WT, X_WE,
+    X_EC, X_TG, p_WK)."""
+    X_WT = RigidTransform(RollPitchYaw(0.1, -0.05, 0.4), [0.55, 0.05, 0.03])
+    X_EC = RigidTransform(RollPitchYaw(0.0, 0.0, math.pi / 2), [0.0, 0.06, -0.1])
+    X_WC = look_at(np.array([0.5, 0.1, 0.33]), X_WT.translation(), roll=0.3)
+    X_WE = X_WC @ X_EC.inverse()
+    X_TG = RigidTransform(RotationMatrix.MakeXRotation(math.pi), [0.0, 0.0, 0.10])
+    return X_WT, X_WE, X_EC, X_TG, X_WT.multiply(P_TK.T).T
+
+
+def test_extrinsic_bias_moves_the_perceived_goal_by_the_bias_through_the_chain():
+    from dct_drake.measurement import MeasurementGate, MeasurementGateParams
+    from dct_drake.systems.perception import measured_in_world
+
+    X_WT, X_WE, X_EC, X_TG, p_WK = _static_view()
+    X_WC = X_WE @ X_EC
+    camera = SimulatedCamera(CameraIntrinsics(), CameraNoise(pixel_sigma_px=0.0,
+                                                             depth_subpixel_px=0.0, **BIAS),
+                             seed=11)
+    frame = camera.capture(0.0, X_WC, p_WK, p_TK=P_TK)
+    # The image is the true camera's: the same pixels as without the error.
+    exact = SimulatedCamera(CameraIntrinsics(), NO_NOISE, seed=11).capture(
+        0.0, X_WC, p_WK, p_TK=P_TK)
+    np.testing.assert_array_equal(frame.uv, exact.uv)
+    # The estimator's composition (the gate, then X_WCb X_CT) of the accepted frame.
+    gate = MeasurementGate(MeasurementGateParams(require_pose=True))
+    assert gate.update_frame(0.05, frame).accepted
+    X_WT_seen, p_WK_seen = measured_in_world(gate.last)
+    X_WGoal_seen = X_WT_seen @ X_TG
+    # Independently, with Drake's RigidTransform: X_WE X_EC_believed X_CT with X_EC_believed =
+    # X_EC X_CCb, the bias rebuilt from its drawn direction, axis and the configured sizes.
+    X_CCb = camera.X_CCb
+    axis = X_CCb.rotation().ToAngleAxis().axis()
+    direction = X_CCb.translation() / np.linalg.norm(X_CCb.translation())
+    X_CCb_rebuilt = RigidTransform(AngleAxis(math.radians(1.0), axis), 0.003 * direction)
+    X_CT = X_WC.inverse() @ X_WT
+    X_WGoal_expected = X_WE @ (X_EC @ X_CCb_rebuilt) @ X_CT @ X_TG
+    np.testing.assert_allclose(X_WGoal_seen.GetAsMatrix4(), X_WGoal_expected.GetAsMatrix4(),
+                               atol=1e-8)
+    np.testing.assert_allclose(p_WK_seen, (X_WE @ X_EC @ X_CCb_rebuilt).multiply(
+        (X_WC.inverse().multiply(p_WK.T))).T, atol=1e-8)
+    # What the bias does at this distance: the goal p_CG, seen from the believed frame, moves
+    # by |R_b p_CG + p_b - p_CG| (m), at most 3 mm + 1 deg x |p_CG|.
+    p_CG = (X_CT @ X_TG).translation()
+    shift = np.linalg.norm(X_CCb_rebuilt.rotation().multiply(p_CG) + X_CCb_rebuilt.translation()
+                           - p_CG)
+    X_WGoal_true = X_WT @ X_TG
+    error = np.linalg.norm(X_WGoal_seen.translation() - X_WGoal_true.translation())
+    assert error == pytest.approx(shift, abs=1e-8)
+    assert 0.0 < error <= 0.003 + math.radians(1.0) * np.linalg.norm(p_CG) + 1e-12
+    assert error > 1e-3  # Millimetres at the 0.2-0.3 m of the grasp approach, not round-off.
+    # The goal's orientation is off by the bias angle exactly.
+    angle = (X_WGoal_true.rotation().inverse() @ X_WGoal_seen.rotation()).ToAngleAxis().angle()
+    assert angle == pytest.approx(math.radians(1.0), abs=1e-7)
+
+
+def test_zero_extrinsic_bias_leaves_the_frame_bit_identical():
+    X_WT, X_WE, X_EC, X_TG, p_WK = _static_view()
+    X_WC = X_WE @ X_EC
+    frames = [SimulatedCamera(CameraIntrinsics(), noise, seed=2).capture(
+        0.1, X_WC, p_WK, p_TK=P_TK)
+        for noise in (CameraNoise(), CameraNoise(extrinsic_bias_position_m=0.0,
+                                                 extrinsic_bias_angle_rad=0.0))]
+    assert frames[1].X_WC is X_WC  # Not even composed with an identity.
+    for name in ("uv", "depth", "p_CK"):
+        np.testing.assert_array_equal(getattr(frames[0], name), getattr(frames[1], name))
+    np.testing.assert_array_equal(frames[0].X_CT.GetAsMatrix34(), frames[1].X_CT.GetAsMatrix34())
+    # A bias changes no draw of the frame's noise: the pixels and depths are the same.
+    biased = SimulatedCamera(CameraIntrinsics(), CameraNoise(**BIAS), seed=2).capture(
+        0.1, X_WC, p_WK, p_TK=P_TK)
+    np.testing.assert_array_equal(biased.uv, frames[0].uv)
+    np.testing.assert_array_equal(biased.depth, frames[0].depth)

@@ -269,3 +269,44 @@ def test_learned_keypoint_profile_in_the_loop_is_gated_and_tracked():
     # The learned detector's goal error at rest is several mm, well above the marker's 1 mm.
     assert 1e-3 < np.median(gap[t > 6.0]) < 2e-2
     assert result.metrics.settled or result.metrics.position_error_mm < 20.0
+
+
+@pytest.mark.parametrize("scenario_file", ["mixed_disturbance", "rendered_mixed_disturbance"])
+def test_extrinsic_bias_shifts_the_goal_the_loop_perceives_by_the_believed_camera(
+        scenario_file):
+    """The simulated and the rendered camera: with a 3 mm / 1 deg hand-eye error the goal
+    perceived from the first frame (captured at t = 0, before the arm moves) is the unbiased
+    one seen from the believed camera, X_WC X_CCb X_WC^-1, the image itself unchanged."""
+    import math
+
+    from pydrake.systems.framework import DiagramBuilder
+
+    from dct_drake import models
+    from dct_drake.camera import extrinsic_bias
+    from dct_drake.systems.sensing import vector_to_poses
+    from dct_drake.work_cell import add_work_cell
+
+    path = scenarios_dir() / f"{scenario_file}.yaml"
+    base = "duration_s: 0.1\nrobot: {plant: kinematic}\n"
+    bias = (f"perception: {{noise: {{extrinsic_bias_position_m: 0.003, "
+            f"extrinsic_bias_angle_rad: {math.radians(1.0)!r}}}}}")
+    plain = simulate_trial(load_scenario(path, overrides=base), "dct", seed=4)
+    scenario = load_scenario(path, overrides=base + bias)
+    biased = simulate_trial(scenario, "dct", seed=4)
+    # Frame 0 is delivered at 0.03 s; frame 1 not before 0.063 s.
+    t = plain.series["t"]
+    k = int(np.flatnonzero(np.isclose(t, 0.05))[0])
+    assert plain.series["perception_status"][k, 2] == 1 == biased.series["perception_status"][k, 2]
+    plant = add_work_cell(DiagramBuilder(), scenario).plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, scenario.robot.initial_q)
+    X_WC = plant.GetFrameByName(models.CAMERA_COLOR_FRAME).CalcPoseInWorld(context)
+    X_CCb = extrinsic_bias(scenario.perception.noise, 4)
+    p, R = (arrays[k] for arrays in vector_to_poses(plain.series["X_WGoal_perceived"]))
+    p_b, R_b = (arrays[k] for arrays in vector_to_poses(biased.series["X_WGoal_perceived"]))
+    X_expected = X_WC @ X_CCb @ X_WC.inverse() @ RigidTransform(RotationMatrix(R), p)
+    np.testing.assert_allclose(p_b, X_expected.translation(), atol=1e-9)
+    np.testing.assert_allclose(R_b, X_expected.rotation().matrix(), atol=1e-9)
+    assert np.linalg.norm(p_b - p) > 1e-3  # Millimetres, not round-off.
+    # The true target is the same in both trials.
+    np.testing.assert_array_equal(plain.series["X_WGoal"], biased.series["X_WGoal"])

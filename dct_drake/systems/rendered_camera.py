@@ -13,6 +13,7 @@ from pydrake.geometry import MakeRenderEngineVtk
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from dct_drake import models
+from dct_drake.camera import extrinsic_bias
 from dct_drake.marker_detection import MarkerDetector, RenderedCamera, draw_detection
 from dct_drake.measurement import MeasurementGateParams
 from dct_drake.rendering import (
@@ -124,7 +125,8 @@ class RenderedCameraPerception(WristCameraSystem):
 
 def make_rendered_camera(perception, *, model, seed):
     """The ``RenderedCamera`` of a scenario's ``perception:`` section (``mode: rendered``):
-    the section's ``intrinsics``, and of its ``noise`` the depth model and the dropouts."""
+    the section's ``intrinsics``, and of its ``noise`` the depth model, the dropouts and the
+    calibration error (``camera.extrinsic_bias``, drawn from ``seed``)."""
     intrinsics, noise = perception.intrinsics, perception.noise
     detector = MarkerDetector(model=model, intrinsics=intrinsics,
                               min_depth_m=perception.min_depth_m,
@@ -133,7 +135,8 @@ def make_rendered_camera(perception, *, model, seed):
     return RenderedCamera(detector=detector, seed=seed, frame_rate_hz=perception.frame_rate_hz,
                           latency_s=perception.latency_s, dropout_rate=noise.dropout_rate,
                           exposure_gain=rendered.exposure_gain,
-                          image_noise_std=rendered.image_noise_std)
+                          image_noise_std=rendered.image_noise_std,
+                          X_CCb=extrinsic_bias(noise, seed))
 
 
 def add_rendered_camera(builder, scenario, *, plant, model_instance, robot_state, target,
