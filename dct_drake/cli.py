@@ -54,17 +54,25 @@ def _add_trial_arguments(parser):
         "--plant", choices=("dynamic", "kinematic"), default=None,
         help="arm model, overriding the scenario's robot.plant (see dct_drake.work_cell)",
     )
+    parser.add_argument(
+        "--override", action="append", default=[], metavar="KEY=VALUE",
+        help="set a scenario field, KEY a dotted path, VALUE YAML, e.g. "
+        "perception.noise.extrinsic_bias_position_m=0.003 (repeatable)",
+    )
 
 
 def _run_trial(scenario_path, args):
     # Cheapest checks first: a bad flag or file is refused before the controllers load.
     check_seed("--seed", args.seed)
     from dct_drake.methods import METHODS
-    from dct_drake.scenario import load_scenario, with_plant
+    from dct_drake.scenario import load_scenario, override_yaml, with_plant
 
     try:
-        scenario = with_plant(load_scenario(scenario_path, method_names=METHODS),
-                              getattr(args, "plant", None))
+        overrides = getattr(args, "override", None)
+        scenario = with_plant(
+            load_scenario(scenario_path, method_names=METHODS,
+                          overrides=override_yaml(overrides) if overrides else None),
+            getattr(args, "plant", None))
     except InputError:
         raise
     except ValueError as error:

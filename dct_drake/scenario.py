@@ -22,6 +22,15 @@ dataclass (``dct: DctParams``, ``perception.intrinsics: CameraIntrinsics``,
 ``perception.noise: CameraNoise``, ``perception.learned_keypoints: LearnedKeypointNoise``),
 handed to the component as it is; its range rows live beside it and are applied here under
 the section's name (``validation.Section``).
+
+Any field can be overridden from the command line, ``--override KEY=VALUE`` with a dotted
+field path (``override_yaml`` turns it into an overlay): ``dct-drake run`` applies it to the
+file, ``dct-drake bench`` to every trial as a variant step (``("set", KEY, VALUE)``, stored
+apart from the base trials). For example the wrist camera's hand-eye calibration error,
+``perception.noise.extrinsic_bias_position_m=0.003`` and
+``perception.noise.extrinsic_bias_angle_rad=0.0175`` (3 mm and 1 degree, in directions drawn
+once per trial from its seed; ``camera.extrinsic_bias``), runs a table with the camera pose
+the perception believes off the true one; both default to 0, no error.
 """
 
 import collections.abc
@@ -354,8 +363,11 @@ class PerceptionConfig:
     intrinsics: CameraIntrinsics = dc.field(default_factory=CameraIntrinsics)
     """Image size, focal lengths and principal point (px) of the colour stream."""
     noise: CameraNoise = dc.field(default_factory=CameraNoise)
-    """Pixel and depth noise, frame dropouts and keypoint outliers; the rendered camera
-    takes only the depth model and the dropouts from it (its pixels come from the image)."""
+    """Pixel and depth noise, frame dropouts, keypoint outliers and the hand-eye calibration
+    error (``extrinsic_bias_position_m``, ``extrinsic_bias_angle_rad``: a fixed error of the
+    camera pose the perception composes its measurements with, drawn once per trial); the
+    rendered camera takes only the depth model, the dropouts and the calibration error from
+    it (its pixels come from the image). Ground truth has no camera, hence no error."""
     frame_rate_hz: float = 30.0
     """Frames captured per second (Hz)."""
     latency_s: float = 0.030
@@ -454,6 +466,47 @@ def with_profile(scenario: Scenario, profile: str | None) -> Scenario:
     if profile not in PERCEPTION_PROFILES:
         raise ScenarioError(f"profile ({profile!r}) must be one of {PERCEPTION_PROFILES}")
     return dc.replace(scenario, perception=dc.replace(scenario.perception, profile=profile))
+
+
+def override_yaml(assignments) -> str:
+    """The YAML overlay of ``KEY=VALUE`` assignments (``--override``): each KEY a dotted field
+    path, each VALUE YAML (a number, a name, a list), e.g.
+    ``perception.noise.extrinsic_bias_position_m=0.003`` gives
+    ``{perception: {noise: {extrinsic_bias_position_m: 0.003}}}``. Raises ScenarioError for a
+    malformed assignment; the fields and values are checked where the overlay is applied."""
+    tree = {}
+    for assignment in assignments:
+        key, sep, value = str(assignment).partition("=")
+        path = key.strip().split(".")
+        if not sep or not all(part.strip() for part in path):
+            raise ScenarioError(f"override {show(assignment)}: must be KEY=VALUE with KEY a "
+                                "dotted field path, e.g. perception.noise.dropout_rate=0.1")
+        try:
+            parsed = yaml.safe_load(value)
+        except yaml.YAMLError as e:
+            raise ScenarioError(f"override {show(assignment)}: the value is not YAML: "
+                                f"{yaml_error_message(e)}") from None
+        node = tree
+        for part in path[:-1]:
+            node = node.setdefault(part.strip(), {})
+            if not isinstance(node, dict):
+                raise ScenarioError(f"override {show(assignment)}: {key} is inside a value set "
+                                    "by another override")
+        if isinstance(node.get(path[-1].strip()), dict):
+            raise ScenarioError(f"override {show(assignment)}: another override sets a field "
+                                f"inside {key}")
+        node[path[-1].strip()] = parsed
+    return yaml.safe_dump(tree, default_flow_style=True, width=math.inf).strip()
+
+
+def with_overrides(scenario: Scenario, overrides: str, *, where="overrides",
+                   method_names=None) -> Scenario:
+    """A copy of a loaded ``scenario`` with the YAML overlay ``overrides`` applied, as
+    ``load_scenario(overrides=)`` applies it to the file, and checked again; raises
+    ScenarioError naming ``where`` and the field."""
+    changed = _load_typed(where=where, text=overrides, defaults=scenario)
+    validate_scenario(changed, where=where, method_names=method_names)
+    return changed
 
 
 def load_scenario(path, *, overrides: str | None = None, method_names=None) -> Scenario:

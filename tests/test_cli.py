@@ -66,6 +66,18 @@ def test_run_rejects_bad_input_with_a_message(tmp_path, capsys):
     assert "unknown method 'nope'" in capsys.readouterr().err
 
 
+def test_run_override_sets_a_field_and_names_a_bad_one(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["run", str(_short_scenario(tmp_path)), "--out", str(out), "--no-plots",
+            "--override", "duration_s=0.3"]
+    assert main(argv) == 0
+    assert json.loads((out / "metrics.json").read_text())["sim_duration_s"] == pytest.approx(
+        0.3, abs=0.011)
+    capsys.readouterr()
+    assert main(argv[:-1] + ["perception.noise.extrinsic_bias_angle_rad=1.0"]) == 2
+    assert "perception.noise.extrinsic_bias_angle_rad" in capsys.readouterr().err
+
+
 def test_verify_passes_for_defaults_and_fails_for_bad_gains(capsys):
     assert main(["verify"]) == 0
     assert "verification passed" in capsys.readouterr().out

@@ -19,7 +19,9 @@ from dct_drake.scenario import (
     Translate,
     disturbance_end_s,
     load_scenario,
+    override_yaml,
     scenario_to_yaml,
+    with_overrides,
 )
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -155,6 +157,41 @@ def test_overrides(tmp_path):
     assert disturbance_end_s(s) == 1.0
     with pytest.raises(ScenarioError, match=r"mixed_disturbance.yaml \(overrides\): durationn_s"):
         load_scenario(path, overrides="durationn_s: 2.0")
+
+
+def test_dotted_overrides_set_fields_and_name_bad_ones(tmp_path):
+    path = _copy_scenarios(tmp_path) / "mixed_disturbance.yaml"
+    text = override_yaml(["perception.noise.extrinsic_bias_position_m=0.003",
+                          "perception.noise.extrinsic_bias_angle_rad = 0.0175",
+                          "duration_s=2", "target.size=[0.05, 0.05, 0.05]"])
+    assert text == ("{duration_s: 2, perception: {noise: {extrinsic_bias_angle_rad: 0.0175, "
+                    "extrinsic_bias_position_m: 0.003}}, target: {size: [0.05, 0.05, 0.05]}}")
+    s = load_scenario(path, overrides=text)
+    noise = s.perception.noise
+    assert (noise.extrinsic_bias_position_m, noise.extrinsic_bias_angle_rad) == (0.003, 0.0175)
+    assert (s.duration_s, noise.pixel_sigma_px) == (2.0, 0.5)  # The rest as in the file.
+    # Applied to a loaded scenario: the same values, the input kept.
+    base = load_scenario(path)
+    again = with_overrides(base, text)
+    _assert_same(again, s)
+    assert base.perception.noise.extrinsic_bias_position_m == 0.0
+    # Bad assignments, fields and values are named.
+    for bad, match in (("perception.noise", "must be KEY=VALUE"),
+                       ("=1", "must be KEY=VALUE"), ("a..b=1", "must be KEY=VALUE"),
+                       ("duration_s=[1", "not YAML")):
+        with pytest.raises(ScenarioError, match=match):
+            override_yaml([bad])
+    with pytest.raises(ScenarioError, match="inside a value set by another"):
+        override_yaml(["a=1", "a.b=2"])
+    with pytest.raises(ScenarioError, match="sets a field inside"):
+        override_yaml(["a.b=2", "a=1"])
+    with pytest.raises(ScenarioError, match=r"perception\.noise\.extrinsic_bias_position_m"):
+        with_overrides(base, override_yaml(["perception.noise.extrinsic_bias_position_m=0.1"]))
+    with pytest.raises(ScenarioError, match=r"perception\.noise\.extrinsic_bias_angle_rad"):
+        load_scenario(path, overrides=override_yaml(
+            ["perception.noise.extrinsic_bias_angle_rad=0.3"]))
+    with pytest.raises(ScenarioError, match="extrinsic_bias_m"):
+        with_overrides(base, override_yaml(["perception.noise.extrinsic_bias_m=0.001"]))
 
 
 def test_defaults():

@@ -532,6 +532,45 @@ def test_records_of_older_metric_definitions_are_run_again(tmp_path):
     assert load_done(tmp_path, task) is None
 
 
+def test_override_flags_become_set_steps_keyed_apart_and_checked(tmp_path, capsys):
+    from dct_drake.scenario import load_scenario
+    from dct_drake.sweep.store import record_path
+    from dct_drake.sweep.tasks import TrialTask
+
+    args = _parse(["--plant", "scenario", "--override",
+                   "perception.noise.extrinsic_bias_position_m=0.003", "--override",
+                   "perception.noise.extrinsic_bias_angle_rad=0.0175"])
+    variant = trial_variant(args)
+    assert variant == (("set", "perception.noise.extrinsic_bias_position_m", "0.003"),
+                       ("set", "perception.noise.extrinsic_bias_angle_rad", "0.0175"))
+    scenario = load_scenario(SCENARIOS / "mixed_disturbance.yaml")
+    biased = sweep.apply_variant(scenario, variant)
+    assert biased.perception.noise.extrinsic_bias_position_m == 0.003
+    assert biased.perception.noise.extrinsic_bias_angle_rad == 0.0175
+    assert scenario.perception.noise.extrinsic_bias_position_m == 0.0
+    task = TrialTask(scenario_path="s.yaml", scenario="s", category="mixed", digest="d",
+                     method="dct", attempt=0, seed=3, duration_s=None, variant=variant[:1])
+    assert record_path(tmp_path, *task.key) == (
+        tmp_path / "trials" / "s+set=perception.noise.extrinsic_bias_position_m=0.003" / "dct"
+        / "0.json")
+    # An override that sets the default is the base trial; one that changes it is not.
+    assert sweep.drop_neutral(scenario, (
+        ("set", "perception.noise.extrinsic_bias_position_m", "0"),
+        ("set", "perception.noise.extrinsic_bias_angle_rad", "0.0175"))) == (
+        ("set", "perception.noise.extrinsic_bias_angle_rad", "0.0175"),)
+    # A bad field or value is refused before any trial, naming it.
+    for override, needle in (("perception.noise.extrinsic_bias_position_m=0.5",
+                              "perception.noise.extrinsic_bias_position_m"),
+                             ("perception.noise.no_such_field=1", "no_such_field"),
+                             ("no_equals_sign", "KEY=VALUE")):
+        argv = ["--scenarios", str(SCENARIOS / "translation.yaml"), "--methods", "dct",
+                "--workers", "0", "--out", str(tmp_path / "out"), "--override", override]
+        assert sweep.bench_main(_parse(argv)) == 2
+        error = capsys.readouterr().err
+        assert needle in error and "\n" not in error.strip(), error
+    assert not (tmp_path / "out" / "trials").exists()
+
+
 def test_plant_and_profile_flags_become_the_trials_variant():
     args = _parse(["--plant", "dynamic", "--profile", "learned_keypoints"])
     assert trial_variant(args) == (("plant", "dynamic"), ("profile", "learned_keypoints"))

@@ -8,9 +8,11 @@ from dct_drake.methods import PAPER_METHODS
 from dct_drake.suite import SuiteError, default_suite_path, load_suite
 from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.models import resolve_scenario
+from dct_drake.scenario import ScenarioError
 from dct_drake.sweep.store import OutputBusy
-from dct_drake.sweep.plan import BenchError, parse_methods, resolve_scenarios
+from dct_drake.sweep.plan import BenchError, check_variant, parse_methods, resolve_scenarios
 from dct_drake.sweep.runner import DEFAULT_ATTEMPTS, DEFAULT_OUT, run_bench
+from dct_drake.sweep.variants import override_step
 from dct_drake.validation import check_output_dir
 
 INTERRUPTED = 130
@@ -86,6 +88,12 @@ def add_bench_arguments(parser):
         help="override every scenario's perception.profile (detector error model)",
     )
     parser.add_argument(
+        "--override", action="append", default=[], metavar="KEY=VALUE",
+        help="set a scenario field of every trial, KEY a dotted path, VALUE YAML, e.g. "
+        "perception.noise.extrinsic_bias_position_m=0.003 (repeatable; the trials are stored "
+        "apart from those without it)",
+    )
+    parser.add_argument(
         "--reference", default=None, metavar="METHOD",
         help="also write an ablation table: every other method against METHOD, paired by trial",
     )
@@ -94,7 +102,7 @@ def add_bench_arguments(parser):
 
 def trial_variant(args):
     """The variant (``variants``) the command line applies to every trial: the arm model of
-    ``--plant``, then the perception profile of ``--profile``."""
+    ``--plant``, the perception profile of ``--profile``, then each ``--override``."""
     variant = []
     # ``--plant`` (the arm model) is defined by the run/bench front end when present.
     plant = getattr(args, "plant", None)
@@ -103,6 +111,7 @@ def trial_variant(args):
     profile = getattr(args, "profile", None)
     if profile is not None:
         variant.append(("profile", profile))
+    variant += [override_step(text) for text in getattr(args, "override", None) or ()]
     return tuple(variant)
 
 
@@ -137,6 +146,11 @@ def bench_main(args):
             suite = load_suite(args.suite if args.suite is not None else default_suite_path())
             entries = [(entry.file, entry.category) for entry in suite.scenarios]
         scenarios = resolve_scenarios(entries, duration_s=args.duration)
+        try:
+            variant = trial_variant(args)
+        except ScenarioError as error:  # A malformed --override.
+            raise BenchError(str(error)) from None
+        check_variant(scenarios, variant)
         summary = run_bench(
             scenarios,
             methods,
@@ -145,7 +159,7 @@ def bench_main(args):
             out_dir=args.out,
             duration_s=args.duration,
             executor=executor,
-            variant=trial_variant(args),
+            variant=variant,
             reference=reference,
         )
     except (SuiteError, OutputBusy) as error:  # BenchError included.

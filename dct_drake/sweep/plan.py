@@ -79,6 +79,23 @@ def resolve_scenarios(entries, *, duration_s=None):
     return resolved
 
 
+def check_variant(scenarios, variant):
+    """Applies the ``--override`` steps of ``variant`` to every scenario of the sweep (loaded
+    as the workers load them), so a bad field or value is refused before any trial runs;
+    raises BenchError naming the override, the field and the allowed range."""
+    from dct_drake.scenario import ScenarioError, load_scenario
+    from dct_drake.sweep.variants import apply_step
+
+    overrides = [step for step in variant if step[0] == "set"]
+    for s in scenarios if overrides else ():
+        scenario = load_scenario(s.path)
+        try:
+            for step in overrides:
+                scenario = apply_step(scenario, step)
+        except ScenarioError as e:
+            raise BenchError(str(e)) from e
+
+
 def parse_methods(text):
     """The method list of ``--methods``: comma-separated names or import strings
     (``package.module:factory``), or ``all``. An import string is resolved (and registered)

@@ -9,7 +9,10 @@ step is ``(kind, *arguments)``:
 - ``("noise", px)``: the keypoint noise of the scenario's profile (px, per image axis):
   ``noise.pixel_sigma_px`` for ``marker``, ``learned_keypoints.sigma_px`` for
   ``learned_keypoints``;
-- ``("fault", axis, level)``: a fault of the ``dct-drake faults`` matrix (``apply_fault``).
+- ``("fault", axis, level)``: a fault of the ``dct-drake faults`` matrix (``apply_fault``);
+- ``("set", key, value)``: any field, ``key`` a dotted field path and ``value`` YAML text or a
+  number (``--override KEY=VALUE``; ``scenario.override_yaml``), e.g.
+  ``("set", "perception.noise.extrinsic_bias_position_m", "0.003")``.
 
 The empty variant is the scenario as loaded. A variant names the stored record of its trials
 (``variant_label``), so trials of different variants never share a record.
@@ -30,7 +33,7 @@ FAULT_TRANSFORMS = PERCEPTION_FAULTS + (
     "target_speed_x_limit", "leave_view_m", "near_singular_start", "near_limit_rad")
 """Every fault axis ``apply_fault`` knows."""
 
-STEP_ARGUMENTS = {"plant": 1, "profile": 1, "noise": 1, "fault": 2}
+STEP_ARGUMENTS = {"plant": 1, "profile": 1, "noise": 1, "fault": 2, "set": 2}
 """The step kinds and how many arguments each takes."""
 
 
@@ -89,6 +92,8 @@ def apply_step(scenario, step):
         return with_keypoint_noise(scenario, arguments[0])
     if kind == "fault":
         return apply_fault(scenario, *arguments)
+    if kind == "set":
+        return with_override(scenario, *arguments)
     raise VariantError(f"variant step {step!r}: unknown kind {kind!r}")
 
 
@@ -96,7 +101,7 @@ def drop_neutral(scenario, variant):
     """``variant`` without the steps that leave ``scenario`` unchanged (the same typed YAML
     dump), so that e.g. a zero fault level and the base trial are one trial, stored once.
 
-    Only the steps that set a field are checked (plant, profile, noise and the
+    Only the steps that set a field are checked (plant, profile, noise, set and the
     ``PERCEPTION_FAULTS``; a target motion or a new start always changes the scenario); from
     the first other step on, or one that raises, the steps are kept as given (the worker
     reports a bad step as the trial's error)."""
@@ -135,6 +140,25 @@ def with_keypoint_noise(scenario, noise_px):
         perception = dc.replace(perception, learned_keypoints=dc.replace(
             perception.learned_keypoints, sigma_px=noise_px))
     return dc.replace(scenario, perception=perception)
+
+
+def override_step(assignment):
+    """The variant step ``("set", KEY, VALUE)`` of an ``--override KEY=VALUE`` (VALUE kept as
+    text); raises ``scenario.ScenarioError`` for a malformed one."""
+    from dct_drake.scenario import override_yaml
+
+    override_yaml([assignment])
+    key, _, value = assignment.partition("=")
+    return ("set", key.strip(), value.strip())
+
+
+def with_override(scenario, key, value):
+    """``scenario`` with the field at the dotted path ``key`` set to ``value`` (YAML text or a
+    number), checked as a scenario file's value is."""
+    from dct_drake.scenario import override_yaml, with_overrides
+
+    return with_overrides(scenario, override_yaml([f"{key}={value}"]),
+                          where=f"--override {key}={value}")
 
 
 def _perception(scenario, **fields):
