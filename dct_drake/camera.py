@@ -112,10 +112,10 @@ CAMERA_NOISE_RANGES = (
     Bound("dropout_rate", 0.0, 0.9, why="a probability; above 0.9 hardly a frame arrives"),
     Bound("outlier_rate", 0.0, 0.5, why="RANSAC PnP needs a majority of inliers"),
     Bound("outlier_px", 0.0, 1000.0, "px"),
-    Bound("extrinsic_bias_position_m", 0.0, 0.05, "m",
-          why="a hand-eye calibration off by millimetres; 0: exact"),
-    Bound("extrinsic_bias_angle_rad", 0.0, 0.2, "rad",
-          why="a hand-eye calibration off by degrees (0.2 rad is 11 deg); 0: exact"),
+    Bound("extrinsic_bias_position_m", 0.0, 0.05, "m", optional=True,
+          why="a hand-eye calibration off by millimetres; 0 or null: exact"),
+    Bound("extrinsic_bias_angle_rad", 0.0, 0.2, "rad", optional=True,
+          why="a hand-eye calibration off by degrees (0.2 rad is 11 deg); 0 or null: exact"),
 )
 """The ranges of ``CameraNoise`` (``perception.noise`` of a scenario)."""
 
@@ -139,12 +139,14 @@ class CameraNoise:
     """Probability that a keypoint is a gross outlier; above 0 PnP runs RANSAC."""
     outlier_px: float = 40.0
     """Pixel displacement of an outlier, in a uniformly random direction (px)."""
-    extrinsic_bias_position_m: float = 0.0
+    extrinsic_bias_position_m: typing.Optional[float] = None
     """Hand-eye calibration error, translation: how far (m) the camera origin the perception
-    believes is from the true one, in a direction drawn once per trial (``extrinsic_bias``)."""
-    extrinsic_bias_angle_rad: float = 0.0
+    believes is from the true one, in a direction drawn once per trial (``extrinsic_bias``).
+    None, the default, is 0: no error, and not written to a scenario's dump, so that the
+    digests of the scenarios (which key the stored sweep trials) stay as they were."""
+    extrinsic_bias_angle_rad: typing.Optional[float] = None
     """Hand-eye calibration error, rotation: the angle (rad) between the believed and the
-    true camera frames, about an axis drawn once per trial."""
+    true camera frames, about an axis drawn once per trial; None, the default, is 0."""
 
     def __post_init__(self):
         check_component(self, CAMERA_NOISE_RANGES)
@@ -170,9 +172,11 @@ def extrinsic_bias(noise: CameraNoise, seed: int) -> RigidTransform | None:
     ``noise.extrinsic_bias_position_m`` (m) and the rotation angle
     ``noise.extrinsic_bias_angle_rad`` (rad), along a direction and about an axis uniform on
     the sphere, drawn from ``seed`` by a generator of their own (``EXTRINSIC_BIAS_SPAWN_KEY``),
-    so the frames' draws do not change. None (no error) when both are 0.
+    so the frames' draws do not change. None (no error) when both are 0 or None.
     """
-    if noise.extrinsic_bias_position_m == 0 and noise.extrinsic_bias_angle_rad == 0:
+    position_m = noise.extrinsic_bias_position_m or 0.0
+    angle_rad = noise.extrinsic_bias_angle_rad or 0.0
+    if position_m == 0 and angle_rad == 0:
         return None
     rng = np.random.default_rng(
         np.random.SeedSequence(entropy=int(seed), spawn_key=EXTRINSIC_BIAS_SPAWN_KEY))
@@ -180,8 +184,7 @@ def extrinsic_bias(noise: CameraNoise, seed: int) -> RigidTransform | None:
     direction, axis = rng.standard_normal((2, 3))
     direction /= np.linalg.norm(direction)
     axis /= np.linalg.norm(axis)
-    return RigidTransform(AngleAxis(noise.extrinsic_bias_angle_rad, axis),
-                          noise.extrinsic_bias_position_m * direction)
+    return RigidTransform(AngleAxis(angle_rad, axis), position_m * direction)
 
 
 def believed_camera_pose(X_WC: RigidTransform, X_CCb: RigidTransform | None) -> RigidTransform:

@@ -30,7 +30,8 @@ apart from the base trials). For example the wrist camera's hand-eye calibration
 ``perception.noise.extrinsic_bias_position_m=0.003`` and
 ``perception.noise.extrinsic_bias_angle_rad=0.0175`` (3 mm and 1 degree, in directions drawn
 once per trial from its seed; ``camera.extrinsic_bias``), runs a table with the camera pose
-the perception believes off the true one; both default to 0, no error.
+the perception believes off the true one. Both default to null, no error, which the dump
+leaves out: the digests of the scenarios without them stay as they were.
 """
 
 import collections.abc

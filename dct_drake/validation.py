@@ -260,6 +260,7 @@ class Bound:
     ``lo`` and ``hi`` may be callables of the object checked, for ranges that depend on the
     model or on other fields; ``doc`` then says in words what the range is. ``shape`` is the
     expected shape of a vector field; ``norm`` bounds its Euclidean norm instead of its entries.
+    ``optional``: None is allowed too (an ``Optional`` field left unset).
     """
 
     field: str
@@ -273,6 +274,7 @@ class Bound:
     integer: bool = False
     norm: bool = False
     doc: str = ""
+    optional: bool = False
 
     def range_text(self, obj=None):
         try:
@@ -288,12 +290,14 @@ class Bound:
             text = ("> " if self.lo_open else ">= ") + _fmt(lo)
         if self.norm:
             text = "norm " + text
-        return f"{text} {self.unit}".strip()
+        return f"{text} {self.unit}".strip() + (", or null" if self.optional else "")
 
     def check(self, obj, fail, prefix=""):
         """Calls ``fail(field, problem)`` for a value outside the range."""
         field = prefix + self.field
         value = _get(obj, self.field)
+        if value is None and self.optional:
+            return
         allowed = f"allowed {self.range_text(obj)}"
         if self.shape is not None:
             array = np.asarray(value)

@@ -351,8 +351,12 @@ def test_extrinsic_bias_has_the_configured_magnitudes_and_a_direction_per_seed()
     position_only = extrinsic_bias(CameraNoise(extrinsic_bias_position_m=0.003), 5)
     np.testing.assert_array_equal(position_only.rotation().matrix(), np.eye(3))
     np.testing.assert_array_equal(position_only.translation(), X_CCb.translation())
-    # The defaults: no error at all.
+    # The defaults (None) and zeros: no error at all.
+    assert CameraNoise().extrinsic_bias_position_m is None
+    assert CameraNoise().extrinsic_bias_angle_rad is None
     assert extrinsic_bias(CameraNoise(), 5) is None
+    assert extrinsic_bias(CameraNoise(extrinsic_bias_position_m=0.0,
+                                      extrinsic_bias_angle_rad=0.0), 5) is None
     assert SimulatedCamera(CameraIntrinsics(), CameraNoise(), seed=5).X_CCb is None
 
 

@@ -174,7 +174,7 @@ def test_dotted_overrides_set_fields_and_name_bad_ones(tmp_path):
     base = load_scenario(path)
     again = with_overrides(base, text)
     _assert_same(again, s)
-    assert base.perception.noise.extrinsic_bias_position_m == 0.0
+    assert base.perception.noise.extrinsic_bias_position_m is None
     # Bad assignments, fields and values are named.
     for bad, match in (("perception.noise", "must be KEY=VALUE"),
                        ("=1", "must be KEY=VALUE"), ("a..b=1", "must be KEY=VALUE"),
@@ -192,6 +192,21 @@ def test_dotted_overrides_set_fields_and_name_bad_ones(tmp_path):
             ["perception.noise.extrinsic_bias_angle_rad=0.3"]))
     with pytest.raises(ScenarioError, match="extrinsic_bias_m"):
         with_overrides(base, override_yaml(["perception.noise.extrinsic_bias_m=0.001"]))
+
+
+def test_an_unset_calibration_error_leaves_the_scenario_dump_as_it_was(tmp_path):
+    """The two calibration fields default to None, which the dump leaves out: the dumps, and
+    so the digests that key stored sweep trials, of scenarios without them do not change."""
+    path = _copy_scenarios(tmp_path) / "mixed_disturbance.yaml"
+    text = scenario_to_yaml(load_scenario(path))
+    assert "extrinsic_bias" not in text
+    biased = load_scenario(path, overrides=override_yaml(
+        ["perception.noise.extrinsic_bias_position_m=0.003"]))
+    dumped = scenario_to_yaml(biased)
+    assert "extrinsic_bias_position_m: 0.003" in dumped and "extrinsic_bias_angle_rad" not in dumped
+    # An explicit null is the default.
+    assert load_scenario(path, overrides="perception: {noise: {extrinsic_bias_angle_rad: null}}"
+                         ).perception.noise.extrinsic_bias_angle_rad is None
 
 
 def test_defaults():

@@ -547,15 +547,16 @@ def test_override_flags_become_set_steps_keyed_apart_and_checked(tmp_path, capsy
     biased = sweep.apply_variant(scenario, variant)
     assert biased.perception.noise.extrinsic_bias_position_m == 0.003
     assert biased.perception.noise.extrinsic_bias_angle_rad == 0.0175
-    assert scenario.perception.noise.extrinsic_bias_position_m == 0.0
+    assert scenario.perception.noise.extrinsic_bias_position_m is None
     task = TrialTask(scenario_path="s.yaml", scenario="s", category="mixed", digest="d",
                      method="dct", attempt=0, seed=3, duration_s=None, variant=variant[:1])
     assert record_path(tmp_path, *task.key) == (
         tmp_path / "trials" / "s+set=perception.noise.extrinsic_bias_position_m=0.003" / "dct"
         / "0.json")
-    # An override that sets the default is the base trial; one that changes it is not.
+    # An override that sets the scenario's own value is the base trial; one that changes it
+    # is not.
     assert sweep.drop_neutral(scenario, (
-        ("set", "perception.noise.extrinsic_bias_position_m", "0"),
+        ("set", "perception.noise.pixel_sigma_px", "0.5"),
         ("set", "perception.noise.extrinsic_bias_angle_rad", "0.0175"))) == (
         ("set", "perception.noise.extrinsic_bias_angle_rad", "0.0175"),)
     # A bad field or value is refused before any trial, naming it.
