@@ -8,10 +8,10 @@ What is modelled, per frame: Gaussian pixel noise on each keypoint, stereo depth
 with the square of range (``sigma_Z = s Z^2 / (f B)``, the D400 RMS model), per-keypoint gross
 outliers, whole-frame dropout, a frame rate and a delivery latency. Per trial: a hand-eye
 calibration error (``extrinsic_bias``), the camera pose the perception believes off the true
-one by a fixed rigid transform. Depth is taken as aligned to
-the colour image (as the RealSense SDK's aligned depth stream provides), so a keypoint's depth is
-its camera-frame z. No image is rendered: keypoints are projected geometrically, which is what a
-perfect detector would report before noise.
+one by a fixed rigid transform. Depth is taken as aligned to the colour image (as the
+RealSense SDK's aligned depth stream provides), so a keypoint's depth is its camera-frame z.
+No image is rendered: keypoints are projected geometrically, which is what a perfect detector
+would report before noise.
 
 Two detector profiles: ``marker`` (the model above: white pixel noise, a fiducial-like
 detector) and ``learned_keypoints`` (``LearnedKeypointNoise``: a learned keypoint detector's
