@@ -69,6 +69,11 @@ def _add_trial_arguments(parser):
         help="the goal estimate the method reads: the shared filter or the raw perceived goal "
         "(default: the scenario's, else the method's own)",
     )
+    parser.add_argument(
+        "--override", action="append", default=[], metavar="KEY=VALUE",
+        help="set a scenario field, KEY a dotted path, VALUE YAML, e.g. "
+        "perception.noise.extrinsic_bias_position_m=0.003 (repeatable)",
+    )
 
 
 def _check_split_flags(args):
@@ -99,11 +104,14 @@ def _run_trial(scenario_path, args):
     check_seed("--seed", args.seed)
     _check_split_flags(args)
     from dct_drake.methods import METHODS
-    from dct_drake.scenario import load_scenario, with_plant
+    from dct_drake.scenario import load_scenario, override_yaml, with_plant
 
     try:
-        scenario = with_plant(load_scenario(scenario_path, method_names=METHODS),
-                              getattr(args, "plant", None))
+        overrides = getattr(args, "override", None)
+        scenario = with_plant(
+            load_scenario(scenario_path, method_names=METHODS,
+                          overrides=override_yaml(overrides) if overrides else None),
+            getattr(args, "plant", None))
         if getattr(args, "estimator", None) is not None:
             scenario = dataclasses.replace(scenario, estimator=args.estimator)
     except InputError:

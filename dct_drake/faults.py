@@ -135,7 +135,7 @@ def trial_tasks(tasks):
         if task.plant is not None:
             variant += (("plant", task.plant),)
         if task.estimator is not None:
-            variant += (("estimator", task.estimator),)
+            variant += (("set", "estimator", task.estimator),)
         trials.append(TrialTask(
             scenario_path=str(resolved.path), scenario=resolved.name,
             category=resolved.category, digest=resolved.digest, method=task.method,

@@ -72,7 +72,7 @@ def test_each_spec_has_its_estimator_and_the_trial_can_set_one_for_all():
         assert spec.estimator == expected, name
         assert spec.estimator_for(scenario) == expected, name
         for forced in ("raw", "filtered"):
-            assert spec.estimator_for(apply_variant(scenario, [("estimator", forced)])) == forced
+            assert spec.estimator_for(apply_variant(scenario, [("set", "estimator", forced)])) == forced
 
 
 def _after(method, scenario, t=1.5):

@@ -20,7 +20,7 @@ from dct_drake.methods.global_plan import (
 )
 from dct_drake.models import GRASP_FRAME, scenarios_dir
 from dct_drake.safety import CAP_TOLERANCE
-from dct_drake.scenario import load_scenario
+from dct_drake.scenario import BaselineGains, load_scenario
 from dct_drake.trial import simulate_trial
 from dct_drake.work_cell import add_work_cell
 
@@ -152,8 +152,7 @@ def _controller(q_step_rad):
 
 
 def test_a_deviation_replans_only_once_it_has_held_for_the_hold_time():
-    from dct_drake.methods.global_plan import REPLAN_HOLD_S
-
+    REPLAN_HOLD_S = BaselineGains().global_plan_replan_hold_s
     controller, context, planner, _ = _controller(1.0)  # a 2 s path: still executing
     goal, off = RigidTransform(), RigidTransform([0.05, 0.0, 0.0])  # 5 cm > 2 cm
     controller.GetInputPort("X_WGoal").FixValue(context, goal)

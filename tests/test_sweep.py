@@ -65,7 +65,10 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
         assert row["estimator"] == METHODS[row["method"]].estimator, row["method"]
         assert float(row["sim_duration_s"]) == pytest.approx(1.0, abs=0.02)
         for column in header:
-            if column in ("error", "duration_s", "min_obstacle_distance_m"):
+            # Empty when so: unsettled, no obstacle, and in 1 s the gripper does not reach the
+            # band (no tracking window).
+            if column in ("error", "duration_s", "min_obstacle_distance_m",
+                          "tracking_error_mm", "tracking_error_max_mm"):
                 continue
             assert row[column] != "", (row["method"], column)
         # Neither scenario has an obstacle: no obstacle distance to report.
@@ -315,6 +318,47 @@ def test_extra_metric_columns_when_present():
     assert "`goal_passes`" in text and "% of trials with `target_contact`" in text
 
 
+def test_success_tolerances_and_tracking_error_reach_results_csv_and_table_one(tmp_path):
+    import numpy as np
+
+    from dct_drake.metrics import TrialLog, compute_metrics
+
+    def record(attempt, error_m, *, metrics=True):
+        t = np.arange(300) / 100.0
+        p_WG = np.zeros((300, 3))
+        p_WG[:, 0] = np.where(t < 0.5, 0.05, error_m)
+        eye = np.broadcast_to(np.eye(3), (300, 3, 3))
+        log = TrialLog(t=t, p_WG=p_WG, R_WG=eye, p_WGoal=np.zeros((300, 3)), R_WGoal=eye)
+        values = compute_metrics(log, disturbance_end_s=1.0).to_dict()
+        if not metrics:  # A record of the metrics before these fields.
+            for key in ("success_p5mm", "success_p15mm", "success_ape003", "success_ape008",
+                        "tracking_error_mm", "tracking_error_max_mm"):
+                del values[key]
+        return {"scenario": "a", "category": "mixed", "method": "dct", "attempt": attempt,
+                "seed": attempt, "wall_time_s": 1.0, "error": "", "metrics": values}
+
+    # 7 mm and 3 mm at rest, 3 mm again in an older record.
+    rows = [sweep.record_to_row(record(0, 0.007)), sweep.record_to_row(record(1, 0.003)),
+            sweep.record_to_row(record(2, 0.003, metrics=False))]
+    assert (rows[0]["success_p5mm"], rows[0]["success_p15mm"]) == (False, True)
+    assert rows[0]["tracking_error_mm"] == pytest.approx(7.0)
+    assert rows[2]["success_p5mm"] is None and rows[2]["tracking_error_mm"] is None
+    sweep.write_results_csv(tmp_path / "results.csv", rows)
+    back = sweep.read_results_csv(tmp_path / "results.csv")
+    assert [r["success_p5mm"] for r in back] == [False, True, None]
+    assert back[1]["tracking_error_max_mm"] == pytest.approx(3.0)
+    lines = {line.split("|")[1].strip(): line for line in sweep.format_tables(back).splitlines()
+             if line.startswith("| ")}
+    headers = [h.strip() for h in lines["Method"].split("|")]
+    for header in ("SR 5 mm (%)", "SR 15 mm (%)", "SR APE .03 (%)", "SR APE .08 (%)",
+                   "Track. err. (mm)", "Track. max (mm)"):
+        assert header in headers
+    cells = dict(zip(headers, (c.strip() for c in lines["dct"].split("|"))))
+    # Over the two trials that recorded them: 5 mm 1 of 2, tracking (7 + 3) / 2 mm.
+    assert (cells["SR (%)"], cells["SR 5 mm (%)"], cells["SR 15 mm (%)"]) == ("100", "50", "100")
+    assert cells["Track. err. (mm)"] == "5.00"
+
+
 def test_ablation_table_against_a_reference():
     rows = _three_methods()
     pbvs, plan = sweep.compare_to_reference(rows, "dct")
@@ -487,6 +531,46 @@ def test_records_of_older_metric_definitions_are_run_again(tmp_path):
     record["metrics"] = {"metrics_version": METRICS_VERSION - 1, "success": True}
     store_record(tmp_path, dict(record))
     assert load_done(tmp_path, task) is None
+
+
+def test_override_flags_become_set_steps_keyed_apart_and_checked(tmp_path, capsys):
+    from dct_drake.scenario import load_scenario
+    from dct_drake.sweep.store import record_path
+    from dct_drake.sweep.tasks import TrialTask
+
+    args = _parse(["--plant", "scenario", "--override",
+                   "perception.noise.extrinsic_bias_position_m=0.003", "--override",
+                   "perception.noise.extrinsic_bias_angle_rad=0.0175"])
+    variant = trial_variant(args)
+    assert variant == (("set", "perception.noise.extrinsic_bias_position_m", "0.003"),
+                       ("set", "perception.noise.extrinsic_bias_angle_rad", "0.0175"))
+    scenario = load_scenario(SCENARIOS / "mixed_disturbance.yaml")
+    biased = sweep.apply_variant(scenario, variant)
+    assert biased.perception.noise.extrinsic_bias_position_m == 0.003
+    assert biased.perception.noise.extrinsic_bias_angle_rad == 0.0175
+    assert scenario.perception.noise.extrinsic_bias_position_m is None
+    task = TrialTask(scenario_path="s.yaml", scenario="s", category="mixed", digest="d",
+                     method="dct", attempt=0, seed=3, duration_s=None, variant=variant[:1])
+    assert record_path(tmp_path, *task.key) == (
+        tmp_path / "trials" / "s+set=perception.noise.extrinsic_bias_position_m=0.003" / "dct"
+        / "0.json")
+    # An override that sets the scenario's own value is the base trial; one that changes it
+    # is not.
+    assert sweep.drop_neutral(scenario, (
+        ("set", "perception.noise.pixel_sigma_px", "0.5"),
+        ("set", "perception.noise.extrinsic_bias_angle_rad", "0.0175"))) == (
+        ("set", "perception.noise.extrinsic_bias_angle_rad", "0.0175"),)
+    # A bad field or value is refused before any trial, naming it.
+    for override, needle in (("perception.noise.extrinsic_bias_position_m=0.5",
+                              "perception.noise.extrinsic_bias_position_m"),
+                             ("perception.noise.no_such_field=1", "no_such_field"),
+                             ("no_equals_sign", "KEY=VALUE")):
+        argv = ["--scenarios", str(SCENARIOS / "translation.yaml"), "--methods", "dct",
+                "--workers", "0", "--out", str(tmp_path / "out"), "--override", override]
+        assert sweep.bench_main(_parse(argv)) == 2
+        error = capsys.readouterr().err
+        assert needle in error and "\n" not in error.strip(), error
+    assert not (tmp_path / "out" / "trials").exists()
 
 
 def test_plant_and_profile_flags_become_the_trials_variant():
