@@ -37,9 +37,211 @@ def make_joint_interpolator(*, initial_q, time_step):
     return interpolator
 
 
-class DifferentialIkCommander(LeafSystem):
+class SafetyLayerCommander(LeafSystem):
+    """The commander's ports, state and the safety extras around a differential-IK solve
+    (``dct_drake.safety``); a subclass supplies the solve (``_target``).
+
+    Every ``period_s``, at the commanded configuration q_k (q_k advances by v_k per tick, as
+    the joint interpolator does), ``_target`` gives the joint velocity for the twist (zeros,
+    flagged, for a non-finite twist or no solution) with the J_WE it computed at q_k; then
+    here: the obstacle slowdown (``OBSTACLE_PROXIMITY``), ``velocity_scale``
+    (``TARGET_LOST``), the acceleration bound on the step from v_{k-1} (``ACCELERATION``),
+    the tracking governor (``TRACKING_GOVERNOR``), and the hard promises (the cap, no position
+    limit crossed within the tick). See ``DifferentialIkCommander`` for the ports.
+    """
+
+    def __init__(
+        self,
+        *,
+        plant,
+        frame_E,
+        model_instance,
+        period_s,
+        max_joint_speed,
+        max_joint_acceleration=8.0,
+        position_margin_rad=0.1,
+        workspace=None,
+        tracking_model=None,
+        obstacle_slowdown=None,
+    ):
+        super().__init__()
+        self._obstacle_slowdown = (
+            safety.ObstacleSlowdown() if obstacle_slowdown is None else obstacle_slowdown
+        )
+        self._plant = plant
+        self._frame_E = frame_E
+        self._plant_scratch = declare_scratch_plant_context(self, plant)
+        nq = plant.num_positions(model_instance)
+        if plant.num_positions() != nq or plant.num_velocities() != nq:
+            raise ValueError(
+                f"{type(self).__name__} expects a plant with only the arm's joints")
+        self._nq = nq
+        self._period = period_s
+        self._lower = plant.GetPositionLowerLimits()
+        self._upper = plant.GetPositionUpperLimits()
+        if workspace is None:
+            workspace = safety.Workspace(p_WShoulder=shoulder_position(plant))
+        self._safety = safety.SafetyParams(
+            max_joint_speed=safety.joint_speed_caps(
+                max_joint_speed, plant.GetVelocityUpperLimits()
+            ),
+            position_lower=self._lower,
+            position_upper=self._upper,
+            position_margin_rad=position_margin_rad,
+            max_joint_acceleration=float(max_joint_acceleration),
+            workspace=workspace,
+        )
+        self._cap = self._safety.max_joint_speed
+        self._tracking = tracking_model
+        if tracking_model is not None:
+            self._num_samples = int(
+                np.ceil(
+                    tracking_model.horizon_s
+                    / (tracking_model.sample_steps * tracking_model.plant_time_step_s)
+                )
+            )
+        self._V_port = self.DeclareVectorInputPort("V_WE_desired", 6)
+        self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
+        self._scale_port = self.DeclareVectorInputPort("velocity_scale", 1)
+        self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
+        self._obstacle_port = self.DeclareVectorInputPort("obstacle_distance", 4)
+        self._q_index = self.DeclareDiscreteState(nq)
+        self._v_index = self.DeclareDiscreteState(nq)
+        self._flags_index = self.DeclareDiscreteState(safety.NUM_REASONS)
+        self._counts_index = self.DeclareDiscreteState(safety.NUM_REASONS)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareStateOutputPort("commanded_velocity", self._v_index)
+        self.DeclareStateOutputPort("safety_status", self._flags_index)
+        self.DeclareAbstractOutputPort(
+            "safety_counts", lambda: Value[object]({}),
+            lambda context, output: output.set_value(self.safety_counts(context)),
+            prerequisites_of_calc={self.discrete_state_ticket(self._counts_index)})
+
+    @property
+    def safety_params(self):
+        """The ``dct_drake.safety.SafetyParams`` in force (per-joint caps, margins, workspace)."""
+        return self._safety
+
+    def safety_counts(self, context):
+        """Ticks per ``SafetyReason`` name so far, from this system's ``context``."""
+        counts = context.get_discrete_state(self._counts_index).get_value()
+        return {reason.name.lower(): int(counts[reason]) for reason in safety.SafetyReason}
+
+    def _initialize(self, context, discrete_state):
+        q = self._state_port.Eval(context)[: self._nq]
+        discrete_state.set_value(self._q_index, q)
+        discrete_state.set_value(self._v_index, np.zeros(self._nq))
+        discrete_state.set_value(self._flags_index, np.zeros(safety.NUM_REASONS))
+        discrete_state.set_value(self._counts_index, np.zeros(safety.NUM_REASONS))
+
+    def _jacobian(self, plant_context, q):
+        """J_WE at q; leaves ``plant_context`` (scratch) at q."""
+        self._plant.SetPositions(plant_context, q)
+        return self._plant.CalcJacobianSpatialVelocity(
+            plant_context,
+            JacobianWrtVariable.kV,
+            self._frame_E,
+            np.zeros(3),
+            self._plant.world_frame(),
+            self._plant.world_frame(),
+        )
+
+    def _update(self, context, discrete_state):
+        S = safety.SafetyReason
+        q_prev = context.get_discrete_state(self._q_index).get_value()
+        v_prev = context.get_discrete_state(self._v_index).get_value()
+        q = np.clip(q_prev + self._period * v_prev, self._lower, self._upper)
+        flags = np.zeros(safety.NUM_REASONS)
+        if self._goal_port.HasValue(context):
+            p_WGoal = self._goal_port.Eval(context).translation()
+            flags[S.GOAL_OUTSIDE_WORKSPACE] = not safety.goal_in_workspace(
+                p_WGoal, self._safety.workspace
+            )
+        plant_context = self._plant_scratch.Eval(context)
+        v_target, J = self._target(context, plant_context, q, v_prev,
+                                   np.asarray(self._V_port.Eval(context)), flags)
+        if self._obstacle_port.HasValue(context) and np.any(v_target != 0.0):
+            d_n = np.asarray(self._obstacle_port.Eval(context), dtype=float)
+            v_WE = (J @ v_target)[3:]
+            factor = safety.obstacle_speed_scale(d_n[0], d_n[1:], v_WE, self._obstacle_slowdown)
+            flags[S.OBSTACLE_PROXIMITY] = factor < 1.0
+            v_target = factor * v_target
+        if self._scale_port.HasValue(context):
+            scale = float(self._scale_port.Eval(context)[0])
+            scale = float(np.clip(scale, 0.0, 1.0)) if np.isfinite(scale) else 0.0
+            flags[S.TARGET_LOST] = scale < 1.0
+            v_target = scale * v_target
+        step, beta = self._bounded_step(v_prev, v_target, flags)
+        if self._tracking is not None and np.any(step != 0.0):
+            prediction = self._governor_prediction(context, q, v_prev, v_prev + beta * step)
+            if prediction is not None:
+                cap = self._tracking.cap_fraction * self._cap
+                for gamma in safety.GOVERNOR_SCALES:
+                    step_g, beta_g = self._bounded_step(v_prev, gamma * v_target, flags)
+                    if prediction.max_fraction(beta_g * step_g, cap) >= 1.0:
+                        break
+                else:
+                    step_g = step
+                    beta_g = beta * prediction.max_fraction(beta * step, cap)
+                flags[S.TRACKING_GOVERNOR] = not (step_g is step and beta_g == beta)
+                step, beta = step_g, beta_g
+        flags[S.ACCELERATION] = not flags[S.SOLVER_FAILURE] and safety.acceleration_fraction(
+            step, self._period, self._safety.max_joint_acceleration) < 1.0
+        v = v_prev + beta * step
+        # Hard promises: the cap, and no position limit crossed within the tick.
+        v = np.clip(v, -self._cap, self._cap)
+        with np.errstate(invalid="ignore"):
+            v = np.clip(v, (self._lower - q) / self._period, (self._upper - q) / self._period)
+        if not np.all(np.isfinite(v)):
+            v = np.zeros(self._nq)
+        counts = context.get_discrete_state(self._counts_index).get_value()
+        discrete_state.set_value(self._q_index, q)
+        discrete_state.set_value(self._v_index, v)
+        discrete_state.set_value(self._flags_index, flags)
+        discrete_state.set_value(self._counts_index, counts + flags)
+
+    def _target(self, context, plant_context, q, v_prev, V_WE, flags):
+        """``(v, J_WE)``: the joint velocity for the twist V_WE at the commanded configuration
+        q, before the step bounds (zeros for a halt, with its flag set in ``flags``), and
+        J_WE at q (for the checks that follow). ``plant_context`` is scratch."""
+        raise NotImplementedError
+
+    def _bounded_step(self, v_prev, v_target, flags):
+        """The step to v_target and its fraction within the acceleration bound (1 after a
+        solver failure: the command drops to zero at once)."""
+        step = v_target - v_prev
+        if flags[safety.SafetyReason.SOLVER_FAILURE]:
+            return step, 1.0
+        beta = safety.acceleration_fraction(
+            step, self._period, self._safety.max_joint_acceleration
+        )
+        return step, beta
+
+    def _governor_prediction(self, context, q, v_prev, v_new):
+        """The tracking governor's prediction, or None when the screen says the cap is out
+        of reach (or the measured state is not finite)."""
+        x = np.asarray(self._state_port.Eval(context))
+        q_measured, v_measured = x[: self._nq], x[self._nq :]
+        if not np.all(np.isfinite(x)):
+            return None
+        e0 = q - q_measured
+        if not safety.governor_needed(
+            e0=e0, v_measured=v_measured, v_new=v_new, cap=self._cap, model=self._tracking
+        ):
+            return None
+        plant_context = self._plant_scratch.Eval(context)
+        self._plant.SetPositions(plant_context, q_measured)
+        M = self._plant.CalcMassMatrix(plant_context)
+        Phi = safety.tracking_transition(M, self._tracking)
+        return safety.governor_prediction(
+            Phi=Phi, num_samples=self._num_samples, e0=e0, v_measured=v_measured, v_prev=v_prev
+        )
+
+
+class DifferentialIkCommander(SafetyLayerCommander):
     """Drake's differential IK at the control rate, behind the safety layer
-    (``dct_drake.safety``): safe joint velocities for a twist.
+    (``dct_drake.safety``): safe joint velocities for a twist (``commander: legacy``).
 
     .. pydrake_system::
 
@@ -100,41 +302,11 @@ class DifferentialIkCommander(LeafSystem):
         tracking_model=None,
         obstacle_slowdown=None,
     ):
-        super().__init__()
-        self._obstacle_slowdown = (
-            safety.ObstacleSlowdown() if obstacle_slowdown is None else obstacle_slowdown
-        )
-        self._plant = plant
-        self._frame_E = frame_E
-        self._plant_scratch = declare_scratch_plant_context(self, plant)
-        nq = plant.num_positions(model_instance)
-        if plant.num_positions() != nq or plant.num_velocities() != nq:
-            raise ValueError("DifferentialIkCommander expects a plant with only the arm's joints")
-        self._nq = nq
-        self._period = period_s
-        self._lower = plant.GetPositionLowerLimits()
-        self._upper = plant.GetPositionUpperLimits()
-        if workspace is None:
-            workspace = safety.Workspace(p_WShoulder=shoulder_position(plant))
-        self._safety = safety.SafetyParams(
-            max_joint_speed=safety.joint_speed_caps(
-                max_joint_speed, plant.GetVelocityUpperLimits()
-            ),
-            position_lower=self._lower,
-            position_upper=self._upper,
-            position_margin_rad=position_margin_rad,
-            max_joint_acceleration=float(max_joint_acceleration),
-            workspace=workspace,
-        )
-        self._cap = self._safety.max_joint_speed
-        self._tracking = tracking_model
-        if tracking_model is not None:
-            self._num_samples = int(
-                np.ceil(
-                    tracking_model.horizon_s
-                    / (tracking_model.sample_steps * tracking_model.plant_time_step_s)
-                )
-            )
+        super().__init__(
+            plant=plant, frame_E=frame_E, model_instance=model_instance, period_s=period_s,
+            max_joint_speed=max_joint_speed, max_joint_acceleration=max_joint_acceleration,
+            position_margin_rad=position_margin_rad, workspace=workspace,
+            tracking_model=tracking_model, obstacle_slowdown=obstacle_slowdown)
         # The QP's acceleration window makes it pick the best velocity near the last one:
         # without it the box-bound solutions jump between ticks and the arm chatters (tried:
         # translation_fast_sideways then fails with 30 band exits). When no velocity in the
@@ -144,23 +316,6 @@ class DifferentialIkCommander(LeafSystem):
         # The parameters are made anew each tick (``_make_params``), with that tick's velocity
         # limits: nothing kept on the system changes.
         self._params_args = (nominal_q, centering_gain, max_joint_acceleration)
-        self._V_port = self.DeclareVectorInputPort("V_WE_desired", 6)
-        self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
-        self._scale_port = self.DeclareVectorInputPort("velocity_scale", 1)
-        self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
-        self._obstacle_port = self.DeclareVectorInputPort("obstacle_distance", 4)
-        self._q_index = self.DeclareDiscreteState(nq)
-        self._v_index = self.DeclareDiscreteState(nq)
-        self._flags_index = self.DeclareDiscreteState(safety.NUM_REASONS)
-        self._counts_index = self.DeclareDiscreteState(safety.NUM_REASONS)
-        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareStateOutputPort("commanded_velocity", self._v_index)
-        self.DeclareStateOutputPort("safety_status", self._flags_index)
-        self.DeclareAbstractOutputPort(
-            "safety_counts", lambda: Value[object]({}),
-            lambda context, output: output.set_value(self.safety_counts(context)),
-            prerequisites_of_calc={self.discrete_state_ticket(self._counts_index)})
 
     def _make_params(self, nominal_q, centering_gain, max_joint_acceleration):
         nq = self._nq
@@ -175,50 +330,21 @@ class DifferentialIkCommander(LeafSystem):
             params.set_joint_acceleration_limits((np.full(nq, -a), np.full(nq, a)))
         return params
 
-    @property
-    def safety_params(self):
-        """The ``dct_drake.safety.SafetyParams`` in force (per-joint caps, margins, workspace)."""
-        return self._safety
-
-    def safety_counts(self, context):
-        """Ticks per ``SafetyReason`` name so far, from this system's ``context``."""
-        counts = context.get_discrete_state(self._counts_index).get_value()
-        return {reason.name.lower(): int(counts[reason]) for reason in safety.SafetyReason}
-
-    def _initialize(self, context, discrete_state):
-        q = self._state_port.Eval(context)[: self._nq]
-        discrete_state.set_value(self._q_index, q)
-        discrete_state.set_value(self._v_index, np.zeros(self._nq))
-        discrete_state.set_value(self._flags_index, np.zeros(safety.NUM_REASONS))
-        discrete_state.set_value(self._counts_index, np.zeros(safety.NUM_REASONS))
-
-    def _jacobian(self, plant_context, q):
-        """J_WE at q; leaves ``plant_context`` (scratch) at q."""
-        self._plant.SetPositions(plant_context, q)
-        return self._plant.CalcJacobianSpatialVelocity(
-            plant_context,
-            JacobianWrtVariable.kV,
-            self._frame_E,
-            np.zeros(3),
-            self._plant.world_frame(),
-            self._plant.world_frame(),
-        )
-
-    def _target(self, plant_context, q, v_prev, V_WE, flags):
-        """The safe joint velocity that realizes the twist V_WE at q (before the step bounds);
-        zeros (a halt) for a non-finite twist or no solution."""
+    def _target(self, context, plant_context, q, v_prev, V_WE, flags):
+        """``(v, J_WE)``: the safe joint velocity that realizes the twist V_WE at q (before the
+        step bounds; zeros, a halt, for a non-finite twist or no solution) and J_WE at q."""
         S = safety.SafetyReason
         J = self._jacobian(plant_context, q)
         if not np.all(np.isfinite(V_WE)):
             flags[S.STALE_INPUT] = 1
-            return np.zeros(self._nq)
+            return np.zeros(self._nq), J
         p_WE = self._frame_E.CalcPoseInWorld(plant_context).translation()
         v_lo, v_hi, near_lo, near_hi = safety.joint_velocity_bounds(q, self._safety)
         params = self._make_params(*self._params_args)
         params.set_joint_velocity_limits((v_lo, v_hi))
         v = self._solve(params, q, v_prev, J, V_WE, flags)
         if v is None:
-            return np.zeros(self._nq)
+            return np.zeros(self._nq), J
         # The twist is a direction the QP scales to the joint bounds; the workspace barrier
         # bounds a velocity, so it is applied to the twist the solution achieves.
         V_achieved = J @ v
@@ -227,7 +353,7 @@ class DifferentialIkCommander(LeafSystem):
             flags[S.WORKSPACE] = 1
             v = self._solve(params, q, v_prev, J, V_guarded, flags)
             if v is None:
-                return np.zeros(self._nq)
+                return np.zeros(self._nq), J
         # The QP meets its bounds to solver tolerance; the bounds are a hard promise.
         v = np.clip(v, v_lo, v_hi)
         flags[S.JOINT_LIMIT] = bool(np.any((near_lo & (v < 0)) | (near_hi & (v > 0))))
@@ -239,7 +365,7 @@ class DifferentialIkCommander(LeafSystem):
             flags[S.SINGULARITY_STOP] = scale == 0.0
             flags[S.SINGULARITY_SLOWDOWN] = 0.0 < scale < 1.0
             v = scale * v
-        return v
+        return v, J
 
     def _solve(self, params, q, v_prev, J, V_WE, flags):
         """The QP's joint velocities for the twist V_WE, or None (flagged) without any."""
@@ -253,91 +379,6 @@ class DifferentialIkCommander(LeafSystem):
             flags[safety.SafetyReason.SOLVER_FAILURE] = 1
             return None
         return v
-
-    def _update(self, context, discrete_state):
-        S = safety.SafetyReason
-        q_prev = context.get_discrete_state(self._q_index).get_value()
-        v_prev = context.get_discrete_state(self._v_index).get_value()
-        q = np.clip(q_prev + self._period * v_prev, self._lower, self._upper)
-        flags = np.zeros(safety.NUM_REASONS)
-        if self._goal_port.HasValue(context):
-            p_WGoal = self._goal_port.Eval(context).translation()
-            flags[S.GOAL_OUTSIDE_WORKSPACE] = not safety.goal_in_workspace(
-                p_WGoal, self._safety.workspace
-            )
-        plant_context = self._plant_scratch.Eval(context)
-        v_target = self._target(plant_context, q, v_prev, np.asarray(self._V_port.Eval(context)),
-                                flags)
-        if self._obstacle_port.HasValue(context) and np.any(v_target != 0.0):
-            d_n = np.asarray(self._obstacle_port.Eval(context), dtype=float)
-            v_WE = (self._jacobian(plant_context, q) @ v_target)[3:]
-            factor = safety.obstacle_speed_scale(d_n[0], d_n[1:], v_WE, self._obstacle_slowdown)
-            flags[S.OBSTACLE_PROXIMITY] = factor < 1.0
-            v_target = factor * v_target
-        if self._scale_port.HasValue(context):
-            scale = float(self._scale_port.Eval(context)[0])
-            scale = float(np.clip(scale, 0.0, 1.0)) if np.isfinite(scale) else 0.0
-            flags[S.TARGET_LOST] = scale < 1.0
-            v_target = scale * v_target
-        step, beta = self._bounded_step(v_prev, v_target, flags)
-        if self._tracking is not None and np.any(step != 0.0):
-            prediction = self._governor_prediction(context, q, v_prev, v_prev + beta * step)
-            if prediction is not None:
-                cap = self._tracking.cap_fraction * self._cap
-                for gamma in safety.GOVERNOR_SCALES:
-                    step_g, beta_g = self._bounded_step(v_prev, gamma * v_target, flags)
-                    if prediction.max_fraction(beta_g * step_g, cap) >= 1.0:
-                        break
-                else:
-                    step_g = step
-                    beta_g = beta * prediction.max_fraction(beta * step, cap)
-                flags[S.TRACKING_GOVERNOR] = not (step_g is step and beta_g == beta)
-                step, beta = step_g, beta_g
-        flags[S.ACCELERATION] = not flags[S.SOLVER_FAILURE] and safety.acceleration_fraction(
-            step, self._period, self._safety.max_joint_acceleration) < 1.0
-        v = v_prev + beta * step
-        # Hard promises: the cap, and no position limit crossed within the tick.
-        v = np.clip(v, -self._cap, self._cap)
-        with np.errstate(invalid="ignore"):
-            v = np.clip(v, (self._lower - q) / self._period, (self._upper - q) / self._period)
-        if not np.all(np.isfinite(v)):
-            v = np.zeros(self._nq)
-        counts = context.get_discrete_state(self._counts_index).get_value()
-        discrete_state.set_value(self._q_index, q)
-        discrete_state.set_value(self._v_index, v)
-        discrete_state.set_value(self._flags_index, flags)
-        discrete_state.set_value(self._counts_index, counts + flags)
-
-    def _bounded_step(self, v_prev, v_target, flags):
-        """The step to v_target and its fraction within the acceleration bound (1 after a
-        solver failure: the command drops to zero at once)."""
-        step = v_target - v_prev
-        if flags[safety.SafetyReason.SOLVER_FAILURE]:
-            return step, 1.0
-        beta = safety.acceleration_fraction(
-            step, self._period, self._safety.max_joint_acceleration
-        )
-        return step, beta
-
-    def _governor_prediction(self, context, q, v_prev, v_new):
-        """The tracking governor's prediction, or None when the screen says the cap is out
-        of reach (or the measured state is not finite)."""
-        x = np.asarray(self._state_port.Eval(context))
-        q_measured, v_measured = x[: self._nq], x[self._nq :]
-        if not np.all(np.isfinite(x)):
-            return None
-        e0 = q - q_measured
-        if not safety.governor_needed(
-            e0=e0, v_measured=v_measured, v_new=v_new, cap=self._cap, model=self._tracking
-        ):
-            return None
-        plant_context = self._plant_scratch.Eval(context)
-        self._plant.SetPositions(plant_context, q_measured)
-        M = self._plant.CalcMassMatrix(plant_context)
-        Phi = safety.tracking_transition(M, self._tracking)
-        return safety.governor_prediction(
-            Phi=Phi, num_samples=self._num_samples, e0=e0, v_measured=v_measured, v_prev=v_prev
-        )
 
 
 def shoulder_position(plant):
