@@ -113,6 +113,11 @@ class RobotConfig:
     plant: str = "dynamic"
     """Arm model: "dynamic" (1 ms MultibodyPlant, PD actuators) or "kinematic" (the commanded
     joint velocity through a first-order lag; see ``dct_drake.work_cell``)."""
+    commander: str = "legacy"
+    """The commander every method's twist goes through: "legacy" (Drake's
+    ``DoDifferentialInverseKinematics``, exact direction, in an acceleration window;
+    ``systems.diff_ik``) or "drake" (Drake's ``DifferentialInverseKinematicsSystem``, least
+    squares with a collision constraint; ``systems.drake_diff_ik``)."""
 
 
 @dc.dataclass(kw_only=True)
@@ -242,6 +247,7 @@ class DctTrackerConfig:
     field alone, which holds the gripper at the box's face."""
 
 PLANT_MODES = ("dynamic", "kinematic")
+COMMANDERS = ("legacy", "drake")
 
 
 PERCEPTION_MODES = ("camera", "ground_truth", "rendered")
@@ -444,6 +450,16 @@ def with_plant(scenario: Scenario, mode: str | None) -> Scenario:
     if mode not in PLANT_MODES:
         raise ScenarioError(f"plant ({mode!r}) must be one of {PLANT_MODES}")
     return dc.replace(scenario, robot=dc.replace(scenario.robot, plant=mode))
+
+
+def with_commander(scenario: Scenario, commander: str | None) -> Scenario:
+    """A copy of ``scenario`` with ``robot.commander = commander`` (``scenario`` itself if
+    None); raises ScenarioError for a name not in ``COMMANDERS``."""
+    if commander is None:
+        return scenario
+    if commander not in COMMANDERS:
+        raise ScenarioError(f"commander ({commander!r}) must be one of {COMMANDERS}")
+    return dc.replace(scenario, robot=dc.replace(scenario.robot, commander=commander))
 
 
 def with_profile(scenario: Scenario, profile: str | None) -> Scenario:
@@ -969,6 +985,9 @@ SCENARIO_RANGES = [
               "faster than it can move"),
     Choice("robot.plant", PLANT_MODES, "the PD-tracked MultibodyPlant, or its kinematic model "
                                        "(`dct_drake.work_cell`)"),
+    Choice("robot.commander", COMMANDERS, "the differential-IK commander of every method: "
+           "exact direction (`systems.diff_ik`) or Drake's least-squares system with collision "
+           "constraints (`systems.drake_diff_ik`)"),
     Bound("target.size", 0.005, 0.5, "m", shape=(3,), why="a graspable box seen by the camera"),
     _count("target.motion", MAX_MOTION_SEGMENTS),
     Bound("target.randomization.speed_scale", 0.0, 1.0, hi_open=True,

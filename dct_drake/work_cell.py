@@ -27,7 +27,8 @@ from pydrake.geometry import Box, ProximityProperties, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import PdControllerGains, SpatialInertia
+from pydrake.multibody.tree import PdControllerGains, RpyFloatingJoint, SpatialInertia
+from pydrake.planning import RobotDiagramBuilder
 from pydrake.systems.analysis import DiscreteTimeApproximation
 from pydrake.systems.primitives import LinearSystem
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
@@ -105,6 +106,31 @@ def add_obstacles(plant, obstacles, *, static_only=False, moving_as_bodies=False
             plant.world_body(), X_WO, shape, obstacle.name, OBSTACLE_RGBA
         )
     return ids
+
+
+def make_commander_model(scenario):
+    """The commander's own model of the work cell, for its collision constraint: a
+    ``RobotDiagram`` of the Gen3, the table and the static obstacles (welded), and each moving
+    obstacle as a box on a body of its name that moves on an ``RpyFloatingJoint`` (six
+    positions, roll-pitch-yaw then xyz, and nq = nv, as Drake's differential IK needs).
+    Returns ``(model, joints)``: the moving obstacles' joints in the scenario's order
+    (the order of the station's ``obstacles.X_WO``), whose positions the commander sets to
+    the poses it is told."""
+    builder = RobotDiagramBuilder(time_step=0.0)
+    plant = builder.plant()
+    models.load_workcell(plant, parser=builder.parser())
+    add_obstacles(plant, scenario.obstacles, moving_as_bodies=True)
+    joints = [
+        plant.AddJoint(RpyFloatingJoint(
+            f"{obstacle.name}_pose", plant.world_frame(),
+            plant.GetBodyByName(obstacle.name).body_frame()))
+        for obstacle in scenario.obstacles if obstacle.motion
+    ]
+    plant.Finalize()
+    plant.SetDefaultPositions(
+        plant.GetModelInstanceByName(models.GEN3_MODEL_NAME),
+        np.asarray(scenario.robot.initial_q, dtype=float))
+    return builder.Build(), joints
 
 
 def make_kinematic_arm(*, initial_q, time_step, lag_s, position_gain=POSITION_GAIN):

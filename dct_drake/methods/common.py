@@ -3,7 +3,8 @@
 from dct_drake.models import CAMERA_COLOR_FRAME
 from dct_drake.safety import TrackingModel
 from dct_drake.systems.diff_ik import DifferentialIkCommander, make_joint_interpolator
-from dct_drake.work_cell import PD_GAINS
+from dct_drake.systems.drake_diff_ik import DrakeDiffIkCommander
+from dct_drake.work_cell import PD_GAINS, make_commander_model
 
 MAX_JOINT_ACCELERATION = 8.0
 """Joint acceleration bound of the commander (rad/s^2): the cap is reached in 0.13 s. The
@@ -25,25 +26,30 @@ def tracking_model(inputs):
 
 
 def add_diff_ik(builder, inputs, *, tracking=True):
-    """Adds the shared differential-IK commander (with its safety layer) and its joint
-    interpolator; returns the commander. Every method that commands a twist ends in it.
+    """Adds the shared differential-IK commander (with its safety layer; the one
+    ``robot.commander`` names) and its joint interpolator; returns the commander. Every method
+    that commands a twist ends in it.
     ``tracking=False`` drops the tracking governor (for an arm that follows its command
     exactly)."""
     scenario = inputs.scenario
-    diff_ik = builder.AddNamedSystem(
-        "diff_ik",
-        DifferentialIkCommander(
-            plant=inputs.plant,
-            frame_E=inputs.frame_E,
-            model_instance=inputs.model_instance,
-            period_s=1.0 / scenario.control_rate_hz,
-            max_joint_speed=scenario.robot.max_joint_speed,
-            nominal_q=scenario.robot.initial_q,
-            max_joint_acceleration=MAX_JOINT_ACCELERATION,
-            position_margin_rad=POSITION_MARGIN_RAD,
-            tracking_model=tracking_model(inputs) if tracking else None,
-        ),
+    arguments = dict(
+        plant=inputs.plant,
+        frame_E=inputs.frame_E,
+        model_instance=inputs.model_instance,
+        period_s=1.0 / scenario.control_rate_hz,
+        max_joint_speed=scenario.robot.max_joint_speed,
+        nominal_q=scenario.robot.initial_q,
+        max_joint_acceleration=MAX_JOINT_ACCELERATION,
+        position_margin_rad=POSITION_MARGIN_RAD,
+        tracking_model=tracking_model(inputs) if tracking else None,
     )
+    if scenario.robot.commander == "drake":
+        model, moving_joints = make_commander_model(scenario)
+        commander = DrakeDiffIkCommander(
+            collision_model=model, moving_obstacle_joints=moving_joints, **arguments)
+    else:
+        commander = DifferentialIkCommander(**arguments)
+    diff_ik = builder.AddNamedSystem("diff_ik", commander)
     interpolator = builder.AddNamedSystem(
         "joint_interpolator",
         make_joint_interpolator(
@@ -60,6 +66,15 @@ def export_diff_ik(builder, diff_ik):
     builder.ExportInput(diff_ik.GetInputPort("robot_state"), "robot_state")
     builder.ExportInput(diff_ik.GetInputPort("velocity_scale"), "velocity_scale")
     builder.ExportInput(diff_ik.GetInputPort("obstacle_distance"), "obstacle_distance")
+    if diff_ik.HasInputPort("moving_obstacle_poses"):
+        # One exported input for the commander and a method's own law that reads the poses.
+        poses = diff_ik.GetInputPort("moving_obstacle_poses")
+        if any(system is not diff_ik and system.HasInputPort("moving_obstacle_poses")
+               and builder.IsConnectedOrExported(system.GetInputPort("moving_obstacle_poses"))
+               for system in builder.GetSystems()):
+            builder.ConnectInput("moving_obstacle_poses", poses)
+        else:
+            builder.ExportInput(poses, "moving_obstacle_poses")
     try:
         builder.ConnectInput("X_WGoal", diff_ik.GetInputPort("X_WGoal"))
     except RuntimeError:
