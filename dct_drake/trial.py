@@ -37,6 +37,9 @@ class TrialResult:
     camera_frames: list = None
     """[(name, image (H, W, 3) uint8)]: frames the rendered camera kept, detection drawn
     (``systems.rendered_camera``); None with the other perception modes."""
+    commander: str = None
+    """The differential-IK commander the scenario selects (``robot.commander``: ``legacy``
+    or ``drake``; a method that plans its own joint path, ``global-plan``, uses none)."""
 
 
 def _series(tracking, context):
@@ -129,6 +132,7 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
         convergence=_convergence(scenario, series,
                                  tracking.station.target_motion.last_disturbance_time),
         camera_frames=_camera_frames(tracking, context),
+        commander=scenario.robot.commander,
     )
 
 
@@ -198,6 +202,8 @@ def write_trial_outputs(result, out_dir, *, plots=True):
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = result.metrics.to_dict()
+    if result.commander is not None:
+        metrics["commander"] = result.commander
     if result.safety is not None:
         metrics["safety"] = result.safety
     if result.convergence is not None:

@@ -8,6 +8,7 @@ from dct_drake.methods import PAPER_METHODS
 from dct_drake.suite import SuiteError, default_suite_path, load_suite
 from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.models import resolve_scenario
+from dct_drake.scenario import COMMANDERS
 from dct_drake.sweep.store import OutputBusy
 from dct_drake.sweep.plan import BenchError, parse_methods, resolve_scenarios
 from dct_drake.sweep.runner import DEFAULT_ATTEMPTS, DEFAULT_OUT, run_bench
@@ -86,6 +87,12 @@ def add_bench_arguments(parser):
         help="override every scenario's perception.profile (detector error model)",
     )
     parser.add_argument(
+        "--commander", default=None, metavar="NAMES",
+        help="the commander of every trial (robot.commander: legacy or drake), or a "
+        "comma-separated list to run every trial with each (e.g. legacy,drake; one table "
+        "per commander); default: each scenario's",
+    )
+    parser.add_argument(
         "--reference", default=None, metavar="METHOD",
         help="also write an ablation table: every other method against METHOD, paired by trial",
     )
@@ -104,6 +111,20 @@ def trial_variant(args):
     if profile is not None:
         variant.append(("profile", profile))
     return tuple(variant)
+
+
+def trial_variants(args):
+    """The variants of the trials: ``trial_variant``'s, then one per ``--commander`` name
+    (None without ``--commander``: the one variant)."""
+    names = getattr(args, "commander", None)
+    if names is None:
+        return None
+    names = [name.strip() for name in names.split(",") if name.strip()]
+    unknown = [name for name in names if name not in COMMANDERS]
+    if unknown or not names or len(set(names)) != len(names):
+        raise BenchError(f"--commander: ({args.commander!r}) must be distinct names of "
+                         f"{', '.join(COMMANDERS)}, comma-separated")
+    return [trial_variant(args) + (("commander", name),) for name in names]
 
 
 def bench_main(args):
@@ -146,6 +167,7 @@ def bench_main(args):
             duration_s=args.duration,
             executor=executor,
             variant=trial_variant(args),
+            variants=trial_variants(args),
             reference=reference,
         )
     except (SuiteError, OutputBusy) as error:  # BenchError included.

@@ -10,9 +10,11 @@ import sys
 from dct_drake.sweep.executors import LocalExecutor
 from dct_drake.sweep.figures import write_figures
 from dct_drake.sweep.store import (
-    load_done, locked_out_dir, record_to_row, store_record, trial_name, write_results_csv)
+    ROW_KEYS, load_done, locked_out_dir, metric_columns, record_to_row, store_record, trial_name,
+    write_results_csv, write_table)
 from dct_drake.sweep.tables import format_tables
 from dct_drake.sweep.tasks import make_tasks
+from dct_drake.sweep.variants import as_variant, variant_label
 
 DEFAULT_OUT = Path("out") / "bench"
 DEFAULT_ATTEMPTS = 10
@@ -127,25 +129,43 @@ def _run_tasks(tasks, *, out_dir, executor, workers, name):
 
 
 def run_bench(scenarios, methods, *, attempts=DEFAULT_ATTEMPTS, workers=None, out_dir=DEFAULT_OUT,
-              duration_s=None, executor=None, variant=(), reference=None):
+              duration_s=None, executor=None, variant=(), variants=None, reference=None):
     """Runs the sweep (resuming from ``out_dir``), writes the results, returns a BenchSummary.
 
     ``scenarios`` are ``BenchScenario``s; ``duration_s`` overrides every scenario's duration
     (s); ``variant`` is applied to every trial's scenario (``variants``, e.g. the arm model).
+    ``variants``, when given, replaces it with several, each trial run in each (e.g. both
+    commanders in one run): results.csv then has a ``variant`` column and table.md one set of
+    tables per variant; the figures are the first variant's.
     Trials run on ``executor`` (see ``executors``; entered here, only when a trial is pending),
     by default ``LocalExecutor(workers=workers)``: ``workers`` processes (default
     ``os.cpu_count()``; 0 runs every trial in this process). ``reference``: a method to add
     the ablation table of.
     """
     out_dir = Path(out_dir)
-    tasks = make_tasks(scenarios, methods, attempts, duration_s=duration_s, variants=[variant])
+    variants = [as_variant(variant)] if variants is None else [as_variant(v) for v in variants]
+    tasks = make_tasks(scenarios, methods, attempts, duration_s=duration_s, variants=variants)
     run = run_tasks(tasks, out_dir=out_dir, executor=executor, workers=workers)
     ordered = [run.records[task.key] for task in tasks if task.key in run.records]
     rows = [record_to_row(record) for record in ordered]
-    write_results_csv(out_dir / "results.csv", rows)
-    table_md = format_tables(rows, methods=methods, reference=reference)
+    if len(variants) == 1:
+        write_results_csv(out_dir / "results.csv", rows)
+        table_md = format_tables(rows, methods=methods, reference=reference)
+    else:
+        labels = [variant_label(as_variant(record["variant"])) for record in ordered]
+        for row, label in zip(rows, labels):
+            row["variant"] = label
+        write_table(out_dir / "results.csv", rows,
+                    columns=[*ROW_KEYS, "variant", *metric_columns()])
+        table_md = "".join(
+            f"# Variant {variant_label(v) or '(as loaded)'}\n\n" + format_tables(
+                [row for row in rows if row["variant"] == variant_label(v)],
+                methods=methods, reference=reference) + "\n"
+            for v in variants)
     (out_dir / "table.md").write_text(table_md)
-    write_figures(out_dir, rows, scenarios=scenarios, methods=methods, variant=variant)
+    write_figures(out_dir, rows if len(variants) == 1 else [
+        row for row in rows if row["variant"] == variant_label(variants[0])],
+        scenarios=scenarios, methods=methods, variant=variants[0])
     return BenchSummary(
         out_dir=out_dir,
         total=run.total,

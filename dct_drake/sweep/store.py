@@ -148,7 +148,7 @@ def write_results_csv(path, rows):
     write_table(path, rows, columns=list(ROW_KEYS) + metric_columns())
 
 
-_TEXT_COLUMNS = ("scenario", "category", "method", "error")
+_TEXT_COLUMNS = ("scenario", "category", "method", "error", "variant")
 
 
 def _parse_cell(text):

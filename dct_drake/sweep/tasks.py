@@ -106,11 +106,11 @@ def run_trial_task(task):
     """Runs one trial; returns a JSON-ready record (plus ``"series"`` arrays when asked).
 
     Besides the metrics, the record holds the trial's arm model (``plant``, after the
-    variant), its safety summary (``safety``), the non-finite samples of every logged series
-    (``nan_logged``) and the perceived goal's error over the last second
-    (``perceived_goal_error_mm``; None without a perceived goal). An exception in the trial
-    (the variant included) is caught and returned as the record's ``error``, so that one bad
-    trial does not stop the sweep. Raises ``ScenarioMismatch`` or ``MethodUnavailable``
+    variant) and commander (``commander``), its safety summary (``safety``), the non-finite
+    samples of every logged series (``nan_logged``) and the perceived goal's error over the
+    last second (``perceived_goal_error_mm``; None without a perceived goal). An exception in
+    the trial (the variant included) is caught and returned as the record's ``error``, so that
+    one bad trial does not stop the sweep. Raises ``ScenarioMismatch`` or ``MethodUnavailable``
     (nothing recorded) when the scenario file here differs from the one the sweep resolved, or
     the method cannot be imported here.
     """
@@ -150,6 +150,7 @@ def run_trial_task(task):
             raise load_error
         scenario = apply_variant(scenario, task.variant)
         record["plant"] = scenario.robot.plant
+        record["commander"] = scenario.robot.commander
         result = trial.simulate_trial(scenario, task.method, seed=task.seed)
         record["metrics"] = result.metrics.to_dict()
         record["perception_counts"] = result.perception_counts

@@ -6,6 +6,7 @@ step is ``(kind, *arguments)``:
 
 - ``("plant", mode)``: ``robot.plant`` (``dynamic`` or ``kinematic``);
 - ``("profile", name)``: ``perception.profile`` (``marker`` or ``learned_keypoints``);
+- ``("commander", name)``: ``robot.commander`` (``legacy`` or ``drake``);
 - ``("noise", px)``: the keypoint noise of the scenario's profile (px, per image axis):
   ``noise.pixel_sigma_px`` for ``marker``, ``learned_keypoints.sigma_px`` for
   ``learned_keypoints``;
@@ -30,7 +31,7 @@ FAULT_TRANSFORMS = PERCEPTION_FAULTS + (
     "target_speed_x_limit", "leave_view_m", "near_singular_start", "near_limit_rad")
 """Every fault axis ``apply_fault`` knows."""
 
-STEP_ARGUMENTS = {"plant": 1, "profile": 1, "noise": 1, "fault": 2}
+STEP_ARGUMENTS = {"plant": 1, "profile": 1, "commander": 1, "noise": 1, "fault": 2}
 """The step kinds and how many arguments each takes."""
 
 
@@ -78,13 +79,15 @@ def apply_variant(scenario, variant):
 
 def apply_step(scenario, step):
     """``scenario`` with one variant step applied (see the module docstring)."""
-    from dct_drake.scenario import with_plant, with_profile
+    from dct_drake.scenario import with_commander, with_plant, with_profile
 
     kind, *arguments = step
     if kind == "plant":
         return with_plant(scenario, arguments[0])
     if kind == "profile":
         return with_profile(scenario, arguments[0])
+    if kind == "commander":
+        return with_commander(scenario, arguments[0])
     if kind == "noise":
         return with_keypoint_noise(scenario, arguments[0])
     if kind == "fault":
@@ -96,7 +99,7 @@ def drop_neutral(scenario, variant):
     """``variant`` without the steps that leave ``scenario`` unchanged (the same typed YAML
     dump), so that e.g. a zero fault level and the base trial are one trial, stored once.
 
-    Only the steps that set a field are checked (plant, profile, noise and the
+    Only the steps that set a field are checked (plant, profile, commander, noise and the
     ``PERCEPTION_FAULTS``; a target motion or a new start always changes the scenario); from
     the first other step on, or one that raises, the steps are kept as given (the worker
     reports a bad step as the trial's error)."""
