@@ -7,6 +7,11 @@ Prints, for the paper's method on the mixed-disturbance scenario:
    taken from a running trial; the camera, the gate and the goal filter's update run at the
    frame rate, so their share of a control tick (amortized) is their cost times frame rate /
    control rate;
+1b. the commander's tick (``_update``: the solve with every safety extra) of both
+   commanders (``robot.commander``: legacy and drake), on contexts taken from a running
+   ``dct`` trial of each at several times, the two timed alternately (medians of
+   ``--repeats`` per context); for the drake one also Drake's solve alone (the
+   ``DifferentialInverseKinematicsSystem`` evaluation with its stdout silenced);
 2. the read-outs around the controller (gripper pose sensor, collision monitor);
 3. the whole loop per control tick (CPU time of ``Simulator.AdvanceTo`` divided by the
    ticks, kinematic arm: everything but the plant);
@@ -18,7 +23,7 @@ Prints, for the paper's method on the mixed-disturbance scenario:
    and of a kinematic-mode trial, as CPU time and as wall time (on a shared machine the CPU figure
    is the steadier).
 
-    python benchmarks/bench_tick.py [--repeats 300] [--trials 3] [--duration 15]
+    python benchmarks/bench_tick.py [--repeats 300] [--trials 3] [--duration 15] [--ticks-only]
 """
 
 import argparse
@@ -36,12 +41,16 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from dct_drake.diagram import build_tracking_diagram
 from dct_drake.models import scenarios_dir
-from dct_drake.scenario import load_scenario, with_plant
+from dct_drake.scenario import load_scenario, with_commander, with_plant
 from dct_drake.systems.sensing import pose_to_vector
 from dct_drake.trial import simulate_trial
 from dct_drake.work_cell import add_work_cell
 
 TICK_TARGET_US = 150.0
+COMMANDER_TARGET_US = 400.0
+"""Issue 24's goal for the commander's tick with its safety extras (us)."""
+SNAPSHOT_TIMES_S = (0.5, 1.0, 1.5, 2.0, 3.0)
+"""Where the commander's tick is timed in a running trial (s)."""
 KINEMATIC_TARGET_VS_PLANT = 2.5
 DYNAMIC_TARGET_RTF = 6.0
 
@@ -160,17 +169,75 @@ def _tick_pieces(scenario, repeats):
     return measured
 
 
+def _commander_snapshots(scenario, commander):
+    """The commander of a ``dct`` trial with ``commander`` and its contexts (clones of the
+    running trial's) at ``SNAPSHOT_TIMES_S``, every input evaluated once."""
+    tracking = build_tracking_diagram(with_commander(scenario, commander), "dct")
+    simulator = Simulator(tracking.diagram)
+    simulator.Initialize()
+    diff_ik = tracking.controller.GetSubsystemByName("diff_ik")
+    snapshots = []
+    for t in SNAPSHOT_TIMES_S:
+        simulator.AdvanceTo(t)
+        root = simulator.get_context().Clone()
+        context = diff_ik.GetMyContextFromRoot(root)
+        for name in ("V_WE_desired", "robot_state"):
+            diff_ik.GetInputPort(name).Eval(context)
+        snapshots.append((root, context))
+    return tracking, diff_ik, snapshots
+
+
+def _commander_ticks(scenario, repeats):
+    """Median us of one commander tick (``_update``) for each commander, timed alternately on
+    the same snapshot times; and of the drake one's solve alone."""
+    legacy = _commander_snapshots(scenario, "legacy")
+    drake = _commander_snapshots(scenario, "drake")
+    samples = {"legacy": [], "drake": [], "drake: Drake's solve alone": []}
+    systems = {"legacy": legacy[1], "drake": drake[1]}
+    states = {name: system.AllocateDiscreteVariables() for name, system in systems.items()}
+    solves = []
+    for (_, context), _ in zip(drake[2], legacy[2]):
+        scratch = drake[1]._solver_scratch.Eval(context)
+        q = context.get_discrete_state(0).get_value().copy()
+        solves.append((scratch, drake[1]._model_positions(context, q),
+                       drake[1].GetInputPort("V_WE_desired").Eval(context).copy()))
+    for _ in range(repeats):
+        for (_, c_old), (_, c_new), (scratch, q_full, V) in zip(legacy[2], drake[2], solves):
+            for name, context in (("legacy", c_old), ("drake", c_new)):
+                start = time.perf_counter()
+                systems[name]._update(context, states[name])
+                samples[name].append(time.perf_counter() - start)
+            start = time.perf_counter()
+            scratch.solve(q_full, V)
+            samples["drake: Drake's solve alone"].append(time.perf_counter() - start)
+    return {name: 1e6 * statistics.median(values) for name, values in samples.items()}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=300)
     parser.add_argument("--trials", type=int, default=3, help="repeats of each RTF figure")
     parser.add_argument("--duration", type=float, default=15.0, help="simulated s (default 15)")
+    parser.add_argument("--ticks-only", action="store_true",
+                        help="only the commanders' tick (section 1b)")
     args = parser.parse_args()
     base = load_scenario(
         scenarios_dir() / "mixed_disturbance.yaml", overrides=f"duration_s: {args.duration}"
     )
     dynamic = with_plant(base, "dynamic")
     kinematic = with_plant(base, "kinematic")
+
+    commanders = _commander_ticks(kinematic, args.repeats)
+    print(f"Commander tick (differential IK + every safety extra, 'dct' on "
+          f"{base.name}, kinematic arm; median of {args.repeats} x {len(SNAPSHOT_TIMES_S)} "
+          f"contexts at t = {', '.join(f'{t:g}' for t in SNAPSHOT_TIMES_S)} s, the two "
+          "commanders timed alternately, microseconds):")
+    for name, us in commanders.items():
+        print(f"  {name:<50s} {us:9.1f}")
+    print(f"  {'drake / legacy':<50s} {commanders['drake'] / commanders['legacy']:9.2f}   "
+          f"(target for drake <= {COMMANDER_TARGET_US:.0f})\n")
+    if args.ticks_only:
+        return
 
     measured = _tick_pieces(kinematic, args.repeats)
     print(f"Control tick of 'dct' (median of {args.repeats}, microseconds; camera and gate at "

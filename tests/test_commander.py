@@ -219,6 +219,25 @@ def test_singularity_rule_needs_the_next_condition_only_above_the_slowdown_thres
             assert safety.singularity_scale(condition, condition_next, params) == 1.0
 
 
+def test_the_drake_commanders_joint_bounds_are_the_safety_layers():
+    """The fast path (fewer numpy calls) gives ``safety.joint_velocity_bounds``'s numbers."""
+    scenario = _scenario()
+    commander, plant = _commander("drake", scenario)
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    rng = np.random.default_rng(1)
+    finite = np.isfinite(lower)
+    for _ in range(200):
+        q = rng.uniform(-7.0, 7.0, 7)
+        q[finite] = rng.uniform(lower[finite] - 0.02, upper[finite] + 0.02)
+        if rng.uniform() < 0.5:  # near a limit, inside the margin
+            j = rng.choice(np.flatnonzero(finite))
+            q[j] = upper[j] - rng.uniform(0.0, 0.12)
+        fast = commander._joint_velocity_bounds(q)
+        reference = safety.joint_velocity_bounds(q, commander.safety_params)
+        for a, b in zip(fast, reference):
+            np.testing.assert_array_equal(a, b)
+
+
 def _series_digest(series):
     return {key: hashlib.sha256(np.ascontiguousarray(value, dtype=float).tobytes()).hexdigest()
             for key, value in sorted(series.items())}

@@ -262,10 +262,18 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
                     q_full[start:start + 6] = np.concatenate([rpy, row[:3]])
         return q_full
 
+    def _joint_velocity_bounds(self, q):
+        """``safety.joint_velocity_bounds`` at a finite q, in fewer numpy calls (the same
+        numbers: (inf - q) / margin clips to 1 for a continuous joint)."""
+        margin = self._safety.position_margin_rad
+        up = np.minimum(np.maximum((self._upper - q) / margin, 0.0), 1.0)
+        down = np.minimum(np.maximum((q - self._lower) / margin, 0.0), 1.0)
+        return -self._cap * down, self._cap * up, down < 1.0, up < 1.0
+
     def _target(self, context, plant_context, q, v_prev, V_WE, flags):
         S = safety.SafetyReason
         J = self._jacobian(plant_context, q)
-        if not np.all(np.isfinite(V_WE)):
+        if not (np.isfinite(V_WE).all() and np.isfinite(q).all()):
             flags[S.STALE_INPUT] = 1
             return np.zeros(self._nq), J
         p_WE = self._frame_E.CalcPoseInWorld(plant_context).translation()
@@ -273,15 +281,15 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         flags[S.WORKSPACE] = cut
         scratch = self._solver_scratch.Eval(context)
         v = np.array(scratch.solve(self._model_positions(context, q), V_guarded))
-        if not np.any(v) and np.any(V_guarded) or not np.all(np.isfinite(v)):
+        if not v.any() and V_guarded.any() or not np.isfinite(v).all():
             # Drake returns exact zeros when OSQP finds no solution.
             flags[S.SOLVER_FAILURE] = 1
             return np.zeros(self._nq), J
         # OSQP meets its bounds to its tolerance; the bounds are a hard promise.
-        v_lo, v_hi, near_lo, near_hi = safety.joint_velocity_bounds(q, self._safety)
-        v = np.clip(v, v_lo, v_hi)
-        flags[S.JOINT_LIMIT] = bool(np.any((near_lo & (v < 0)) | (near_hi & (v > 0))))
-        if np.any(v != 0.0):
+        v_lo, v_hi, near_lo, near_hi = self._joint_velocity_bounds(q)
+        v = np.minimum(np.maximum(v, v_lo), v_hi)
+        flags[S.JOINT_LIMIT] = bool(((near_lo & (v < 0)) | (near_hi & (v > 0))).any())
+        if v.any():
             condition = safety.jacobian_condition(J)
             condition_next = condition
             if not condition <= self._safety.condition_slowdown:
