@@ -114,18 +114,20 @@ def make_commander_model(scenario):
     obstacle as a box on a body of its name that moves on an ``RpyFloatingJoint`` (six
     positions, roll-pitch-yaw then xyz, and nq = nv, as Drake's differential IK needs).
     Returns ``(model, joints)``: the moving obstacles' joints in the scenario's order
-    (the order of the station's ``obstacles.X_WO``), whose positions the commander sets to
-    the poses it is told."""
+    (the order of the station's ``obstacles.X_WO``), at the poses as written by default, whose
+    positions the commander sets to the poses it is told."""
     builder = RobotDiagramBuilder(time_step=0.0)
     plant = builder.plant()
     models.load_workcell(plant, parser=builder.parser())
     add_obstacles(plant, scenario.obstacles, moving_as_bodies=True)
-    joints = [
-        plant.AddJoint(RpyFloatingJoint(
-            f"{obstacle.name}_pose", plant.world_frame(),
-            plant.GetBodyByName(obstacle.name).body_frame()))
-        for obstacle in scenario.obstacles if obstacle.motion
-    ]
+    joints = []
+    for obstacle in scenario.obstacles:
+        if obstacle.motion:
+            joint = plant.AddJoint(RpyFloatingJoint(
+                f"{obstacle.name}_pose", plant.world_frame(),
+                plant.GetBodyByName(obstacle.name).body_frame()))
+            joint.SetDefaultPose(obstacle.pose.GetDeterministicValue())
+            joints.append(joint)
     plant.Finalize()
     plant.SetDefaultPositions(
         plant.GetModelInstanceByName(models.GEN3_MODEL_NAME),

@@ -149,6 +149,40 @@ def test_a_twist_into_a_box_is_held_off_by_the_collision_constraint():
     assert np.abs(v_new[-1]).max() < 0.05  # come to rest at the box
 
 
+def test_a_moving_box_is_held_off_where_the_station_says_it_is():
+    """A moving box written 1 m away, told (``moving_obstacle_poses``) to be 8 cm ahead, at
+    a yaw: the collision constraint holds the gripper off it there."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from dct_drake.motion_segments import Translate
+    from dct_drake.systems.sensing import pose_to_vector
+
+    ahead = _box_ahead()
+    X_WO = RigidTransform(RollPitchYaw(0.0, 0.0, 0.3),
+                          ahead.pose.GetDeterministicValue().translation() + [0.01, 0.0, 0.0])
+    far = Transform(translation=[-0.6, 0.6, 0.8])
+    moving = dataclasses.replace(ahead, pose=far, motion=[Translate(t_start=0.0, t_end=1.0)])
+    scenario = _scenario([moving])
+    commander, _ = _commander("drake", scenario)
+    commander.GetInputPort("moving_obstacle_poses").FixValue(
+        commander.CreateDefaultContext(), pose_to_vector(X_WO))  # the port exists, 12 numbers
+
+    simulator = Simulator(commander)
+    context = simulator.get_mutable_context()
+    q0 = np.asarray(scenario.robot.initial_q, dtype=float)
+    commander.GetInputPort("robot_state").FixValue(context, np.concatenate([q0, np.zeros(7)]))
+    commander.GetInputPort("V_WE_desired").FixValue(context, np.array([0, 0, 0, 0.2, 0, 0.0]))
+    commander.GetInputPort("moving_obstacle_poses").FixValue(context, pose_to_vector(X_WO))
+    simulator.Initialize()
+    path = []
+    for k in range(150):
+        simulator.AdvanceTo(0.005 + 0.01 * k)
+        path.append(context.get_discrete_state(0).get_value().copy())
+    told = dataclasses.replace(ahead, pose=Transform(X_WO))
+    clearance = _box_clearance(_scenario([told]), path)
+    assert 0.8 * SAFETY_DISTANCE_M < clearance < 2.0 * SAFETY_DISTANCE_M
+
+
 def test_a_non_finite_twist_halts_the_drake_commander_with_a_ramp():
     scenario = _scenario()
     commander, _ = _commander("drake", scenario)

@@ -26,6 +26,7 @@ still bounds the desired twist before the solve; the box is the sphere's boundin
 """
 
 import ctypes
+import logging
 import os
 
 import numpy as np
@@ -76,6 +77,32 @@ class _QuietStdout:
         os.dup2(self._saved, 1)
         os.close(self._saved)
         return False
+
+
+class _RepeatedFailureFilter(logging.Filter):
+    """Lets Drake's warning "QP failed to solve, returning zero velocity" through once per
+    process: it repeats every tick of an infeasible stretch with every constraint's numbers,
+    and the commander counts those ticks (``SOLVER_FAILURE``)."""
+
+    MESSAGE = "QP failed to solve"
+
+    def __init__(self):
+        super().__init__()
+        self.seen = False
+
+    def filter(self, record):
+        if not record.getMessage().startswith(self.MESSAGE):
+            return True
+        if self.seen:
+            return False
+        self.seen = True
+        return True
+
+
+def _install_failure_filter():
+    logger = logging.getLogger("drake")
+    if not any(isinstance(f, _RepeatedFailureFilter) for f in logger.filters):
+        logger.addFilter(_RepeatedFailureFilter())
 
 
 class _SolverScratch:
@@ -228,6 +255,7 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         checker = SceneGraphCollisionChecker(
             model=collision_model, robot_model_instances=[robot], edge_step_size=0.05,
             env_collision_padding=0.0)
+        _install_failure_filter()
         self._dik = _DIK(
             recipe=recipe, task_frame="world", collision_checker=checker,
             active_dof=DofMask(active.tolist()), time_step=tau, K_VX=1.0,
