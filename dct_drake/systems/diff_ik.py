@@ -1,5 +1,7 @@
 """Differential inverse kinematics: gripper twist to safe, interpolated joint commands."""
 
+import math
+
 import numpy as np
 
 from pydrake.common.value import Value
@@ -151,7 +153,8 @@ class SafetyLayerCommander(LeafSystem):
         S = safety.SafetyReason
         q_prev = context.get_discrete_state(self._q_index).get_value()
         v_prev = context.get_discrete_state(self._v_index).get_value()
-        q = np.clip(q_prev + self._period * v_prev, self._lower, self._upper)
+        # np.minimum/np.maximum: np.clip's numbers in fewer calls (a tick is ~30 of them).
+        q = np.minimum(np.maximum(q_prev + self._period * v_prev, self._lower), self._upper)
         flags = np.zeros(safety.NUM_REASONS)
         if self._goal_port.HasValue(context):
             p_WGoal = self._goal_port.Eval(context).translation()
@@ -161,7 +164,7 @@ class SafetyLayerCommander(LeafSystem):
         plant_context = self._plant_scratch.Eval(context)
         v_target, J = self._target(context, plant_context, q, v_prev,
                                    np.asarray(self._V_port.Eval(context)), flags)
-        if self._obstacle_port.HasValue(context) and np.any(v_target != 0.0):
+        if self._obstacle_port.HasValue(context) and v_target.any():
             d_n = np.asarray(self._obstacle_port.Eval(context), dtype=float)
             v_WE = (J @ v_target)[3:]
             factor = safety.obstacle_speed_scale(d_n[0], d_n[1:], v_WE, self._obstacle_slowdown)
@@ -169,11 +172,11 @@ class SafetyLayerCommander(LeafSystem):
             v_target = factor * v_target
         if self._scale_port.HasValue(context):
             scale = float(self._scale_port.Eval(context)[0])
-            scale = float(np.clip(scale, 0.0, 1.0)) if np.isfinite(scale) else 0.0
+            scale = min(max(scale, 0.0), 1.0) if math.isfinite(scale) else 0.0
             flags[S.TARGET_LOST] = scale < 1.0
             v_target = scale * v_target
         step, beta = self._bounded_step(v_prev, v_target, flags)
-        if self._tracking is not None and np.any(step != 0.0):
+        if self._tracking is not None and step.any():
             prediction = self._governor_prediction(context, q, v_prev, v_prev + beta * step)
             if prediction is not None:
                 cap = self._tracking.cap_fraction * self._cap
@@ -190,10 +193,11 @@ class SafetyLayerCommander(LeafSystem):
             step, self._period, self._safety.max_joint_acceleration) < 1.0
         v = v_prev + beta * step
         # Hard promises: the cap, and no position limit crossed within the tick.
-        v = np.clip(v, -self._cap, self._cap)
+        v = np.minimum(np.maximum(v, -self._cap), self._cap)
         with np.errstate(invalid="ignore"):
-            v = np.clip(v, (self._lower - q) / self._period, (self._upper - q) / self._period)
-        if not np.all(np.isfinite(v)):
+            v = np.minimum(np.maximum(v, (self._lower - q) / self._period),
+                           (self._upper - q) / self._period)
+        if not np.isfinite(v).all():
             v = np.zeros(self._nq)
         counts = context.get_discrete_state(self._counts_index).get_value()
         discrete_state.set_value(self._q_index, q)
@@ -223,7 +227,7 @@ class SafetyLayerCommander(LeafSystem):
         of reach (or the measured state is not finite)."""
         x = np.asarray(self._state_port.Eval(context))
         q_measured, v_measured = x[: self._nq], x[self._nq :]
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             return None
         e0 = q - q_measured
         if not safety.governor_needed(
