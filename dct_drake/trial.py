@@ -39,6 +39,9 @@ class TrialResult:
     (``systems.rendered_camera``); None with the other perception modes."""
     estimator: str = ""
     """The goal estimate the controller read: ``filtered`` or ``raw``."""
+    commander: str = None
+    """The differential-IK commander the scenario selects (``robot.commander``: ``legacy``
+    or ``drake``; a method that plans its own joint path, ``global-plan``, uses none)."""
 
 
 def _series(tracking, context):
@@ -132,6 +135,7 @@ def simulate_trial(scenario, method="dct", *, seed=None, meshcat=None, record_ht
                                  tracking.station.target_motion.last_disturbance_time),
         camera_frames=_camera_frames(tracking, context),
         estimator=tracking.station.estimator,
+        commander=scenario.robot.commander,
     )
 
 
@@ -202,6 +206,8 @@ def write_trial_outputs(result, out_dir, *, plots=True):
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = result.metrics.to_dict()
     metrics["estimator"] = result.estimator
+    if result.commander is not None:
+        metrics["commander"] = result.commander
     if result.safety is not None:
         metrics["safety"] = result.safety
     if result.convergence is not None:

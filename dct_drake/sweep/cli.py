@@ -10,6 +10,7 @@ from dct_drake.suite import SuiteError, default_suite_path, load_suite
 from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.models import resolve_scenario
 from dct_drake.scenario import ScenarioError
+from dct_drake.scenario import COMMANDERS
 from dct_drake.sweep.store import OutputBusy
 from dct_drake.sweep.plan import BenchError, check_variant, parse_methods, resolve_scenarios
 from dct_drake.sweep.runner import DEFAULT_ATTEMPTS, DEFAULT_OUT, run_bench
@@ -104,6 +105,12 @@ def add_bench_arguments(parser):
         "apart from those without it)",
     )
     parser.add_argument(
+        "--commander", default=None, metavar="NAMES",
+        help="the commander of every trial (robot.commander: legacy or drake), or a "
+        "comma-separated list to run every trial with each (e.g. legacy,drake; one table "
+        "per commander); default: each scenario's",
+    )
+    parser.add_argument(
         "--reference", default=None, metavar="METHOD",
         help="also write an ablation table: every other method against METHOD, paired by trial",
     )
@@ -127,6 +134,21 @@ def trial_variant(args):
         variant.append(("set", "estimator", estimator))
     variant += [override_step(text) for text in getattr(args, "override", None) or ()]
     return tuple(variant)
+
+
+def trial_variants(args, variant=None):
+    """The variants of the trials: ``variant`` (default ``trial_variant``'s), then one per
+    ``--commander`` name ([variant] without ``--commander``)."""
+    variant = trial_variant(args) if variant is None else variant
+    names = getattr(args, "commander", None)
+    if names is None:
+        return [variant]
+    names = [name.strip() for name in names.split(",") if name.strip()]
+    unknown = [name for name in names if name not in COMMANDERS]
+    if unknown or not names or len(set(names)) != len(names):
+        raise BenchError(f"--commander: ({args.commander!r}) must be distinct names of "
+                         f"{', '.join(COMMANDERS)}, comma-separated")
+    return [variant + (("commander", name),) for name in names]
 
 
 def bench_main(args):
@@ -173,7 +195,7 @@ def bench_main(args):
             out_dir=args.out,
             duration_s=args.duration,
             executor=executor,
-            variant=variant,
+            variants=trial_variants(args, variant),
             reference=reference,
             split=getattr(args, "split", DEFAULT_SPLIT),
         )

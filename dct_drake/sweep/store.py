@@ -161,7 +161,8 @@ def write_results_csv(path, rows):
     write_table(path, rows, columns=list(ROW_KEYS) + metric_columns())
 
 
-_TEXT_COLUMNS = ("scenario", "category", "method", "estimator", "split", "error")
+_TEXT_COLUMNS = ("scenario", "category", "method", "estimator", "split", "error",
+                 "variant")
 
 
 def _parse_cell(text):
