@@ -30,9 +30,9 @@ from dct_drake.scenario import PLANT_MODES
 from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.sweep.plan import duration_override, resolve_scenarios
 from dct_drake.sweep.runner import run_tasks
-from dct_drake.sweep.cli import report_interrupted
+from dct_drake.sweep.cli import report_interrupted, report_store_error
 from dct_drake.sweep.split import DEFAULT_SPLIT, add_split_argument, trial_seed
-from dct_drake.sweep.store import OutputBusy, write_table
+from dct_drake.sweep.store import OutputBusy, StoreError, save_figure, write_table
 from dct_drake.sweep.tasks import TrialTask, run_trial_task
 from dct_drake.sweep.variants import (  # noqa: F401 (the transforms' former home)
     CARTESIAN_SPEED_LIMIT_M_S, VariantError, apply_fault, drop_neutral, self_motion_start)
@@ -289,7 +289,7 @@ def write_figure(path, rows):
         ax.set_visible(False)
     axes.flat[0].legend(fontsize="x-small")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -385,6 +385,8 @@ def faults_main(args):
         return 2
     except KeyboardInterrupt:
         return report_interrupted("faults", args.out)
+    except StoreError as e:  # E.g. a full disk.
+        return report_store_error("faults", args.out, e)
     wall = time.perf_counter() - start
     print(
         f"faults: {summary.trials} trials ({summary.distinct} distinct, {summary.ran} run now) "

@@ -524,7 +524,7 @@ def test_records_of_older_metric_definitions_are_run_again(tmp_path):
     task = TrialTask(scenario_path="s.yaml", scenario="s", category="mixed", digest="d",
                      method="dct", attempt=0, seed=3, duration_s=None)
     record = {"scenario": "s", "method": "dct", "attempt": 0, "seed": 3,
-              "scenario_digest": "d", "options": {}, "error": None,
+              "scenario_digest": "d", "options": {}, "error": None, "wall_time_s": 1.0,
               "metrics": {"metrics_version": METRICS_VERSION, "success": True}}
     store_record(tmp_path, dict(record))
     assert load_done(tmp_path, task)["metrics"]["success"] is True

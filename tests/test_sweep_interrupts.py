@@ -1,6 +1,12 @@
 """A sweep that loses nothing: Ctrl-C keeps what finished and exits 130 without a traceback; a
-second sweep on a busy folder is refused and leaves the first unharmed."""
+second sweep on a busy folder is refused and leaves the first unharmed; a corrupt stored trial
+and the records of a changed scenario file are set aside and run again; a full disk exits 1
+with nothing stored corrupt; after a SIGKILL of the bench or of a pool worker, a resume
+completes the sweep and equals an uninterrupted run."""
 
+import csv
+import errno
+import json
 import os
 from pathlib import Path
 import signal
@@ -10,7 +16,9 @@ import time
 
 import pytest
 
-from dct_drake.sweep.store import OutputBusy, locked_out_dir
+from dct_drake import sweep
+from dct_drake.sweep.store import (
+    OutputBusy, StoreError, load_done, locked_out_dir, write_atomically)
 
 BENCH = ["-m", "dct_drake.cli", "bench", "--scenarios", "translation_zigzag",
          "rotation_fast_reversal", "--methods", "pbvs,ibvs", "--attempts", "2", "--workers", "2",
@@ -70,3 +78,171 @@ def test_ctrl_c_keeps_what_finished_and_a_busy_out_is_refused(tmp_path):
     assert resumed.returncode == 0, resumed.stderr
     assert f"resuming: {len(kept)} of 8 trials" in resumed.stderr
     assert len(_records(out)) == 8
+
+
+# --- Stored records: corrupt, a full disk, a changed scenario. ------------------------------
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+WALL_CLOCK = ("wall_time_s", "realtime_factor", "cpu_time_s")
+"""results.csv columns that depend on the machine's speed, not on the trial."""
+
+
+def _bench(argv):
+    return sweep.main(argv)
+
+
+def _results(out):
+    """results.csv of ``out`` without the wall-clock columns, row by row."""
+    with open(Path(out) / "results.csv", newline="") as f:
+        return [{k: v for k, v in row.items() if k not in WALL_CLOCK}
+                for row in csv.DictReader(f)]
+
+
+def _files(folder):
+    return sorted(p.name for p in Path(folder).iterdir())
+
+
+def test_a_corrupt_stored_trial_is_set_aside_run_again_and_reported(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["--scenarios", "translation_zigzag", "--methods", "pbvs", "--attempts", "6",
+            "--workers", "0", "--duration", "0.2", "--out", str(out)]
+    assert _bench(argv) == 0
+    first = _results(out)
+    folder = out / "trials" / "translation_zigzag+plant=kinematic" / "pbvs"
+    record = json.loads((folder / "5.json").read_text())
+    no_wall_time = {k: v for k, v in record.items() if k != "wall_time_s"}
+    broken = {
+        "0.json": (folder / "0.json").read_bytes()[:300],  # Cut short.
+        "1.json": b"\0" * 64,  # Zeros, as a crash can leave.
+        "2.json": b"[1, 2]\n",
+        "3.json": json.dumps(dict(no_wall_time, attempt=3, seed=3)).encode(),
+        "4.json": (folder / "5.json").read_bytes(),  # Attempt 5's record in place 4.
+        "5.json": json.dumps(dict(record, metrics="oops")).encode(),
+    }
+    for name, data in broken.items():
+        (folder / name).write_bytes(data)
+    (folder / ".1.json.4242.tmp").write_text('{"half": ')  # Left by a kill mid-write.
+    capsys.readouterr()
+
+    assert _bench(argv) == 0
+    printed = capsys.readouterr()
+    assert "6 trial(s) run, 0 resumed, 0 raised, 6 corrupt record(s) set aside and run " \
+        "again;" in printed.out
+    err = printed.err
+    problems = {
+        "0.json": "not JSON, cut short? (",
+        "1.json": "not JSON, cut short? (Expecting value at line 1)",
+        "2.json": "a JSON list, not a record (an object)",
+        "3.json": "no 'wall_time_s' field",
+        "4.json": "the record of another trial (attempt 5, not 4)",
+        "5.json": "'metrics' is \"oops\", of the wrong type",
+    }
+    for name, problem in problems.items():
+        line = f"bench: {folder / name}: {problem}"
+        assert line in err, name
+        assert f"moved to {name}.corrupt-1, the trial runs again" in err
+        # Nothing is lost: the bad file is kept as it was, a good record is in its place.
+        assert (folder / f"{name}.corrupt-1").read_bytes() == broken[name]
+        assert json.loads((folder / name).read_text())["attempt"] == int(name[0])
+    assert ".1.json.4242.tmp" not in _files(folder)
+    assert _results(out) == first
+
+
+def _disk_full(path, text):
+    """Writes the first half of ``text`` to ``path``, then fails as a full disk does."""
+    with open(path, "w") as f:
+        f.write(text[: len(text) // 2])
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+
+def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
+    path = tmp_path / "0.json"
+    path.write_text('{"old": 1}\n')
+    with pytest.raises(StoreError, match=f"cannot write {path}: No space left on device"):
+        write_atomically(path, lambda tmp: _disk_full(tmp, '{"new": 2}\n' * 100))
+    # A kill mid-write (here a KeyboardInterrupt from inside the write) does the same.
+    with pytest.raises(KeyboardInterrupt):
+        write_atomically(path, lambda tmp: (tmp.write_text('{"ne'), _raise(KeyboardInterrupt)))
+    assert _files(tmp_path) == ["0.json"] and path.read_text() == '{"old": 1}\n'
+    write_atomically(path, lambda tmp: tmp.write_text('{"new": 2}\n'))
+    assert _files(tmp_path) == ["0.json"] and path.read_text() == '{"new": 2}\n'
+
+
+def _raise(error):
+    raise error
+
+
+def test_a_full_disk_exits_1_in_one_line_with_nothing_stored_corrupt(tmp_path, capsys,
+                                                                     monkeypatch):
+    out = tmp_path / "out"
+    argv = ["--scenarios", "translation_zigzag", "--methods", "pbvs", "--attempts", "3",
+            "--workers", "0", "--duration", "0.2", "--out", str(out)]
+    real_write_text = Path.write_text
+    records = []
+
+    def write_text(self, text, *args, **kwargs):
+        # The second trial's record fills the disk, half written.
+        if self.name.endswith(".tmp") and ".json." in self.name:
+            records.append(self.name)
+            if len(records) == 2:
+                _disk_full(self, text)
+        return real_write_text(self, text, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "write_text", write_text)
+    assert _bench(argv) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    folder = out / "trials" / "translation_zigzag+plant=kinematic" / "pbvs"
+    (message,) = [line for line in err.splitlines() if "No space left" in line]
+    assert message == (f"dct-drake bench: --out {out}: cannot write {folder / '1.json'}: No "
+                       "space left on device; the trials stored before stay valid (a re-run "
+                       "resumes from them)")
+    # The record stored before is valid, the half-written one is gone, the lock is free.
+    assert _files(folder) == ["0.json", "0.npz"]
+    (task, *_) = sweep.make_tasks(
+        sweep.resolve_scenarios([(SCENARIOS / "translation_zigzag.yaml", None)],
+                                duration_s=0.2), ["pbvs"], 1,
+        duration_s=0.2, variants=[(("plant", "kinematic"),)])
+    assert load_done(out, task)["attempt"] == 0
+    with locked_out_dir(out):
+        pass
+    monkeypatch.setattr(Path, "write_text", real_write_text)
+    assert _bench(argv) == 0
+    assert "resuming: 1 of 3 trials" in capsys.readouterr().err
+
+
+def test_a_changed_scenario_file_runs_its_trials_again_keeping_the_old_records(tmp_path,
+                                                                                capsys):
+    scenario = tmp_path / "zigzag.yaml"
+    text = (SCENARIOS / "translation_zigzag.yaml").read_text().replace(
+        "demonstration: demos/", f"demonstration: {SCENARIOS}/demos/")
+    scenario.write_text(text)
+    out = tmp_path / "out"
+    argv = ["--scenarios", str(scenario), "--methods", "pbvs", "--attempts", "2",
+            "--workers", "0", "--duration", "0.2", "--out", str(out)]
+    assert _bench(argv) == 0
+    folder = out / "trials" / "translation_zigzag+plant=kinematic" / "pbvs"
+    old = {name: (folder / name).read_bytes() for name in ("0.json", "0.npz", "1.json")}
+    old_digest = json.loads(old["0.json"])["scenario_digest"]
+    capsys.readouterr()
+
+    # A changed field: the old records are not this scenario's trials; they run again.
+    assert "max_joint_speed: 1.0472" in text
+    scenario.write_text(text.replace("max_joint_speed: 1.0472", "max_joint_speed: 0.9"))
+    assert _bench(argv) == 0
+    printed = capsys.readouterr()
+    (new_digest,) = {json.loads((folder / f"{a}.json").read_text())["scenario_digest"]
+                     for a in (0, 1)}
+    assert len(new_digest) == len(old_digest) == 16 and new_digest != old_digest
+    assert (f"bench: translation_zigzag ({scenario}) is not the scenario that 2 stored "
+            f"trial(s) ran (digest {old_digest}, now {new_digest}: its file or --duration "
+            "changed); they run again") in printed.err
+    assert "2 trial(s) run, 0 resumed, 0 raised, 2 record(s) of a changed scenario set " \
+        "aside and run again;" in printed.out
+    for name, data in old.items():
+        assert (folder / f"{name}.scenario-{old_digest}-1").read_bytes() == data
+    # Unchanged since: every trial is done, nothing more is set aside.
+    assert _bench(argv) == 0
+    printed = capsys.readouterr()
+    assert "0 trial(s) run, 2 resumed, 0 raised;" in printed.out
+    assert len(_files(folder)) == 6

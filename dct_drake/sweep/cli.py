@@ -10,7 +10,7 @@ from dct_drake.suite import SuiteError, default_suite_path, load_suite
 from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.models import resolve_scenario
 from dct_drake.scenario import ScenarioError
-from dct_drake.sweep.store import OutputBusy
+from dct_drake.sweep.store import OutputBusy, StoreError
 from dct_drake.sweep.plan import BenchError, check_variant, parse_methods, resolve_scenarios
 from dct_drake.sweep.runner import DEFAULT_ATTEMPTS, DEFAULT_OUT, run_bench
 from dct_drake.sweep.split import DEFAULT_SPLIT, add_split_argument
@@ -27,6 +27,15 @@ def report_interrupted(command, out_dir):
     print(f"dct-drake {command}: interrupted; the trials finished are stored in {out_dir} "
           "(a re-run resumes from them)", file=sys.stderr)
     return INTERRUPTED
+
+
+def report_store_error(command, out_dir, error):
+    """Says in one line that ``command`` could not read or write under ``out_dir``
+    (``StoreError``, e.g. a full disk) and that the trials stored before stay valid; returns
+    1, the exit code."""
+    print(f"dct-drake {command}: --out {out_dir}: {error}; the trials stored before stay "
+          "valid (a re-run resumes from them)", file=sys.stderr)
+    return 1
 
 
 MAX_ATTEMPTS = 1000
@@ -77,7 +86,9 @@ def add_bench_arguments(parser):
     )
     parser.add_argument(
         "--out", type=Path, default=DEFAULT_OUT,
-        help="output folder; a re-run resumes from the trials stored there (default: %(default)s)",
+        help="output folder; a re-run resumes from the trials stored there, and runs again "
+        "(keeping the old file aside) a trial whose record is corrupt or whose scenario file "
+        "changed (default: %(default)s)",
     )
     parser.add_argument(
         "--duration", type=float, default=None, metavar="S",
@@ -130,7 +141,8 @@ def trial_variant(args):
 
 
 def bench_main(args):
-    """Runs ``dct-drake bench``; returns 0, 1 when a trial raised or was lost, 2 on bad input."""
+    """Runs ``dct-drake bench``; returns 0, 1 when a trial raised or was lost or ``--out``
+    cannot be written, 2 on bad input."""
     try:
         if args.attempts < 1:
             raise BenchError(f"--attempts: ({args.attempts}) must be at least 1")
@@ -182,11 +194,17 @@ def bench_main(args):
         return 2
     except KeyboardInterrupt:
         return report_interrupted("bench", args.out)
+    except StoreError as error:  # E.g. a full disk.
+        return report_store_error("bench", args.out, error)
     print(summary.table_md)
     print(
         f"{summary.ran} trial(s) run, {summary.skipped} resumed, {summary.errors} raised"
         + (f", {summary.not_run} lost (a worker died or saw another scenario file; a re-run "
            "retries them)" if summary.not_run else "")
+        + (f", {summary.corrupt} corrupt record(s) set aside and run again"
+           if summary.corrupt else "")
+        + (f", {summary.changed} record(s) of a changed scenario set aside and run again"
+           if summary.changed else "")
         + f"; wrote {summary.out_dir}/results.csv, table.md and figures "
         f"({getattr(args, 'split', DEFAULT_SPLIT)} split)"
     )

@@ -6,7 +6,7 @@ from pathlib import Path
 from dct_drake.sweep.plan import plot_scenario
 from dct_drake.sweep.split import DEFAULT_SPLIT
 from dct_drake.sweep.statistics import success_by_category
-from dct_drake.sweep.store import series_path
+from dct_drake.sweep.store import save_figure, series_path
 
 
 def write_figures(out_dir, rows, *, scenarios, methods, variant=(), split=DEFAULT_SPLIT):
@@ -44,7 +44,7 @@ def write_figures(out_dir, rows, *, scenarios, methods, variant=(), split=DEFAUL
         ax.set_title(f"Position error, {plot.name}, attempt 0")
         ax.legend(fontsize="small")
         fig.tight_layout()
-        fig.savefig(out_dir / "error_vs_time.png", dpi=120)
+        save_figure(fig, out_dir / "error_vs_time.png", dpi=120)
         plt.close(fig)
         written.append(out_dir / "error_vs_time.png")
 
@@ -61,7 +61,7 @@ def write_figures(out_dir, rows, *, scenarios, methods, variant=(), split=DEFAUL
         ax.set_title(f"Gripper paths, {plot.name}, attempt 0")
         ax.legend(fontsize="small")
         fig.tight_layout()
-        fig.savefig(out_dir / "paths_3d.png", dpi=120)
+        save_figure(fig, out_dir / "paths_3d.png", dpi=120)
         plt.close(fig)
         written.append(out_dir / "paths_3d.png")
 
@@ -82,7 +82,7 @@ def write_figures(out_dir, rows, *, scenarios, methods, variant=(), split=DEFAUL
         ax.legend(fontsize="small", ncols=min(4, len(methods)), loc="lower center",
                   bbox_to_anchor=(0.5, 1.0), frameon=False)
         fig.tight_layout()
-        fig.savefig(out_dir / "success_by_category.png", dpi=120)
+        save_figure(fig, out_dir / "success_by_category.png", dpi=120)
         plt.close(fig)
         written.append(out_dir / "success_by_category.png")
     return written

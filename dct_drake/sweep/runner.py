@@ -5,13 +5,15 @@ their own tables from the same records."""
 
 import dataclasses as dc
 from pathlib import Path
+import re
 import sys
 
 from dct_drake.sweep.executors import LocalExecutor
 from dct_drake.sweep.figures import write_figures
 from dct_drake.sweep.split import DEFAULT_SPLIT, split_of
 from dct_drake.sweep.store import (
-    load_done, locked_out_dir, record_to_row, store_record, trial_name, write_results_csv)
+    BadRecord, ScenarioChanged, load_done, locked_out_dir, record_to_row, remove_temporaries,
+    set_aside, store_record, trial_name, write_atomically, write_results_csv)
 from dct_drake.sweep.tables import format_tables
 from dct_drake.sweep.tasks import make_tasks
 
@@ -34,6 +36,10 @@ class BenchSummary:
     """Trials (run now or before) that raised."""
     not_run: int = 0
     """Trials lost to a broken worker or pool (not recorded; a re-run retries them)."""
+    corrupt: int = 0
+    """Stored files that were not records of their trials, set aside and run again."""
+    changed: int = 0
+    """Stored records of another version of their scenario, set aside and run again."""
     rows: list = dc.field(default_factory=list)
     """One ``results.csv`` row (dict) per trial, in sweep order."""
     table_md: str = ""
@@ -69,6 +75,11 @@ class SweepRun:
     """Trials simulated by this run."""
     skipped: int
     """Trials found done in the store and not run again."""
+    corrupt: int = 0
+    """Stored files that were not records of their trials (``store.BadRecord``), set aside."""
+    changed: int = 0
+    """Stored records of another version of their scenario (``store.ScenarioChanged``), set
+    aside."""
 
 
 def run_tasks(tasks, *, out_dir, executor=None, workers=None, name="bench"):
@@ -77,7 +88,10 @@ def run_tasks(tasks, *, out_dir, executor=None, workers=None, name="bench"):
     as it finishes; returns a SweepRun. Tasks with the same key are one trial, run once.
     ``name`` heads the progress lines. The folder is locked meanwhile (``locked_out_dir``:
     a second sweep on it is refused); on Ctrl-C the trials stored so far stay stored and the
-    ``KeyboardInterrupt`` goes on to the caller."""
+    ``KeyboardInterrupt`` goes on to the caller. A stored file that is not its trial's record,
+    or a record of another version of its scenario, is set aside (``store.set_aside``), said on
+    stderr, and its trial runs again. A failed write (a full disk) raises ``StoreError``; the
+    records stored before it stay valid."""
     out_dir = Path(out_dir)
     with locked_out_dir(out_dir):
         return _run_tasks(tasks, out_dir=out_dir, executor=executor, workers=workers, name=name)
@@ -90,18 +104,14 @@ def _run_tasks(tasks, *, out_dir, executor, workers, name):
     for task in tasks:
         unique.setdefault(task.key, task)
     unique = list(unique.values())
-    records, lost = {}, {}
-    pending = []
-    for task in unique:
-        record = load_done(out_dir, task)
-        if record is None:
-            pending.append(task)
-        else:
-            records[task.key] = record
+    remove_temporaries(out_dir)
+    records, corrupt, changed = _load_stored(unique, out_dir, name)
+    lost = {}
     skipped = len(records)
     if skipped:
         print(f"resuming: {skipped} of {len(unique)} trials already in {out_dir}",
               file=sys.stderr)
+    pending = [task for task in unique if task.key not in records]
     if pending:
         if executor is None:
             executor = LocalExecutor(workers=workers)
@@ -124,7 +134,41 @@ def _run_tasks(tasks, *, out_dir, executor, workers, name):
                               file=sys.stderr)
                 bar.update(1)
     return SweepRun(records=records, lost=lost, total=len(unique),
-                    ran=len(unique) - skipped - len(lost), skipped=skipped)
+                    ran=len(unique) - skipped - len(lost), skipped=skipped,
+                    corrupt=corrupt, changed=changed)
+
+
+def _load_stored(tasks, out_dir, name):
+    """The done records of ``tasks`` in ``out_dir`` (by key), the count of files set aside as
+    not their trial's records, and that of records of another version of their scenario set
+    aside; says each on stderr (the second once per scenario)."""
+    records, corrupt, changed = {}, 0, {}
+    for task in tasks:
+        try:
+            record = load_done(out_dir, task)
+        except BadRecord as bad:
+            aside = set_aside(bad.path, "corrupt")
+            print(f"{name}: {bad.path}: {bad.problem}; moved to {aside.name}, the trial runs "
+                  "again", file=sys.stderr)
+            corrupt += 1
+        except ScenarioChanged as stale:
+            set_aside(stale.path, f"scenario-{_safe(stale.digest)}")
+            group = (task.scenario, task.scenario_path, stale.digest, task.digest)
+            changed[group] = changed.get(group, 0) + 1
+        else:
+            if record is not None:
+                records[task.key] = record
+    for (scenario, path, old, new), n in changed.items():
+        print(f"{name}: {scenario} ({path}) is not the scenario that {n} stored trial(s) ran "
+              f"(digest {old}, now {new}: its file or --duration changed); they run again, "
+              f"the old records kept as <attempt>.json.scenario-{_safe(old)}-<n>",
+              file=sys.stderr)
+    return records, corrupt, sum(changed.values())
+
+
+def _safe(text):
+    """``text`` as a part of a file name."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", str(text))[:40]
 
 
 def run_bench(scenarios, methods, *, attempts=DEFAULT_ATTEMPTS, workers=None, out_dir=DEFAULT_OUT,
@@ -148,7 +192,7 @@ def run_bench(scenarios, methods, *, attempts=DEFAULT_ATTEMPTS, workers=None, ou
     rows = [record_to_row(record) for record in ordered]
     write_results_csv(out_dir / "results.csv", rows)
     table_md = format_tables(rows, methods=methods, reference=reference)
-    (out_dir / "table.md").write_text(table_md)
+    write_atomically(out_dir / "table.md", lambda tmp: tmp.write_text(table_md))
     write_figures(out_dir, rows, scenarios=scenarios, methods=methods, variant=variant,
                   split=split)
     return BenchSummary(
@@ -158,6 +202,8 @@ def run_bench(scenarios, methods, *, attempts=DEFAULT_ATTEMPTS, workers=None, ou
         skipped=run.skipped,
         errors=sum(1 for row in rows if row["error"]),
         not_run=len(run.lost),
+        corrupt=run.corrupt,
+        changed=run.changed,
         rows=rows,
         table_md=table_md,
     )

@@ -7,9 +7,12 @@ A record is keyed by (scenario, method, attempt, variant, split) and stored as
 (``split``), e.g. ``mixed_disturbance+plant=kinematic+test``: a dev and a test trial never
 share a record (a variant label always holds a ``=``, so it never reads as a split). A record
 stored before splits (no ``split`` field) is a dev one, in its old place. It is written
-atomically as soon as the trial finishes, with the plot series beside it as ``<attempt>.npz``
-when kept. A stored record counts as done when its seed, scenario digest, variant and split
-are the task's.
+atomically as soon as the trial finishes (a temporary file in the same folder, flushed to
+disk, renamed over), with the plot series beside it as ``<attempt>.npz`` when kept. A stored
+record counts as done when its seed, scenario digest, variant and split are the task's. On a
+resume, a record that is not one of its trial (cut short, not JSON, the wrong shape, another
+trial's) and one of another version of its scenario (another digest: its file or
+``--duration`` changed) are set aside, not overwritten (``set_aside``), and the trial runs again.
 """
 
 import contextlib
@@ -46,14 +49,86 @@ def series_path(out_dir, scenario, method, attempt, variant=(), split=DEFAULT_SP
     return record_path(out_dir, scenario, method, attempt, variant, split).with_suffix(".npz")
 
 
+TMP_SUFFIX = ".tmp"
+"""The ending of a file being written (``write_atomically``); one left by a killed run is
+removed when the next run takes the folder (``remove_temporaries``)."""
+
+
+class StoreError(RuntimeError):
+    """Reading or writing under the sweep's folder failed (e.g. a full disk): the records
+    stored before stay valid, and a re-run resumes from them."""
+
+
+class BadRecord(ValueError):
+    """A stored file that is not a record of the trial in whose place it is (``problem``
+    says why); the sweep sets it aside and runs the trial again."""
+
+    def __init__(self, path, problem):
+        super().__init__(f"{path}: {problem}")
+        self.path, self.problem = Path(path), problem
+
+
+class ScenarioChanged(ValueError):
+    """A stored record of another version of its scenario (``digest``: the stored one's);
+    the sweep sets it aside and runs the trial again."""
+
+    def __init__(self, path, digest):
+        super().__init__(f"{path}: stored for scenario digest {digest}")
+        self.path, self.digest = Path(path), digest
+
+
 def write_atomically(path, write):
-    """Calls ``write(tmp)`` on a temporary name beside ``path``, then renames it to ``path``:
-    a killed run leaves either the old file or the new one, never half of one."""
+    """Calls ``write(tmp)`` on a temporary name beside ``path``, flushes it to disk and renames
+    it to ``path``: a killed run leaves either the old file or the new one, never half of one.
+    When writing fails the temporary file is removed; an ``OSError`` (a full disk) becomes a
+    ``StoreError`` naming ``path``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    write(tmp)
-    os.replace(tmp, path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}{TMP_SUFFIX}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            write(tmp)
+            with open(tmp, "rb") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        _fsync_folder(path.parent)
+    except OSError as e:
+        raise StoreError(f"cannot write {path}: {e.strerror or e}") from e
+
+
+def _fsync_folder(folder):
+    """Flushes ``folder``'s entries (a rename) to disk, where the filesystem can (some network
+    ones refuse a folder's fsync; the rename stands either way)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def save_figure(fig, path, **kwargs):
+    """``fig.savefig`` to ``path`` atomically (``write_atomically``), in the format of its
+    suffix."""
+    path = Path(path)
+    write_atomically(path, lambda tmp: fig.savefig(tmp, format=path.suffix[1:], **kwargs))
+
+
+def remove_temporaries(out_dir):
+    """Removes the temporary files a killed run left in ``out_dir`` (see ``write_atomically``);
+    only the sweep holding the folder's lock may call it. Returns how many."""
+    out_dir = Path(out_dir)
+    leftovers = [*out_dir.glob(f".*{TMP_SUFFIX}"), *out_dir.glob(f"trials/*/*/.*{TMP_SUFFIX}")]
+    for path in leftovers:
+        path.unlink(missing_ok=True)
+    return len(leftovers)
 
 
 def store_record(out_dir, record):
@@ -76,19 +151,70 @@ def store_record(out_dir, record):
     )
 
 
+_NUMBER = (int, float)
+RECORD_FIELDS = {
+    "scenario": str, "method": str, "attempt": int, "seed": int, "scenario_digest": str,
+    "error": (str, type(None)), "metrics": (dict, type(None)), "wall_time_s": _NUMBER,
+}
+"""The fields every stored record has, with their JSON types: what resuming and results.csv
+read."""
+
+
+def read_record(path):
+    """The record stored at ``path``; raises ``BadRecord`` when the file is not one (empty, cut
+    short, not JSON, not an object, or a field of ``RECORD_FIELDS`` missing or mistyped)."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode()
+    except OSError as e:
+        raise StoreError(f"cannot read {path}: {e.strerror or e}") from e
+    except UnicodeDecodeError:
+        raise BadRecord(path, "not UTF-8 text") from None
+    if not text.strip():
+        raise BadRecord(path, "empty file")
+    try:
+        record = json.loads(text)
+    except ValueError as e:
+        raise BadRecord(path, f"not JSON, cut short? ({e.msg} at line {e.lineno})") from None
+    if not isinstance(record, dict):
+        raise BadRecord(path, f"a JSON {type(record).__name__}, not a record (an object)")
+    for field, types in RECORD_FIELDS.items():
+        if field not in record:
+            raise BadRecord(path, f"no {field!r} field")
+        value = record[field]
+        if isinstance(value, bool) or not isinstance(value, types):
+            raise BadRecord(path, f"{field!r} is {json.dumps(value)[:40]}, of the wrong type")
+    if not record["error"] and record["metrics"] is None:
+        raise BadRecord(path, "no metrics, and no error either")
+    return record
+
+
 def load_done(out_dir, task):
-    """The stored record of ``task`` if it is complete and still valid, else None."""
+    """The stored record of ``task`` if it is complete and still valid, else None (not stored,
+    or stale: run it again). Raises ``BadRecord`` when the file in its place is not a record
+    of it (see ``read_record``; or another trial's: its scenario, method, attempt, split,
+    variant or seed are not the task's), ``ScenarioChanged`` when it is one of another version
+    of its scenario; the caller sets those aside (``set_aside``)."""
     path = record_path(out_dir, *task.key)
     if not path.is_file():
         return None
-    try:
-        record = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    if record.get("seed") != task.seed or record.get("scenario_digest") != task.digest:
-        return None
-    if split_of(record) != task.split:
-        return None
+    record = read_record(path)
+    identity = {"scenario": (record["scenario"], task.scenario),
+                "method": (record["method"], task.method),
+                "attempt": (record["attempt"], task.attempt),
+                "split": (split_of(record), task.split)}
+    # Records written before variants existed have none (and are a base trial's).
+    if "variant" in record:
+        identity["variant"] = (record["variant"], variant_json(task.variant))
+    for field, (stored, wanted) in identity.items():
+        if stored != wanted:
+            raise BadRecord(path, f"the record of another trial ({field} {stored!r}, "
+                                  f"not {wanted!r})")
+    if record["scenario_digest"] != task.digest:
+        raise ScenarioChanged(path, record["scenario_digest"])
+    if record["seed"] != task.seed:
+        raise BadRecord(path, f"the record of another trial (seed {record['seed']}, "
+                              f"not {task.seed})")
     # Records written before variants existed: with trial options, they ran another variant.
     if record.get("variant", []) != variant_json(task.variant) or record.get("options"):
         return None
@@ -101,6 +227,25 @@ def load_done(out_dir, task):
         return None
     record["category"] = task.category
     return record
+
+
+def set_aside(path, tag):
+    """Renames the record at ``path`` (and its series beside it) to ``<name>.<tag>-<n>``, ``n``
+    the first number free for both, so that nothing stored is lost; returns the new path."""
+    path = Path(path)
+    series = path.with_suffix(".npz")
+    n = 1
+    while (path.with_name(f"{path.name}.{tag}-{n}").exists()
+           or series.with_name(f"{series.name}.{tag}-{n}").exists()):
+        n += 1
+    aside = path.with_name(f"{path.name}.{tag}-{n}")
+    try:
+        if series.is_file():
+            os.replace(series, series.with_name(f"{series.name}.{tag}-{n}"))
+        os.replace(path, aside)
+    except OSError as e:
+        raise StoreError(f"cannot move {path} aside: {e.strerror or e}") from e
+    return aside
 
 
 # --- results.csv. --------------------------------------------------------------------------
@@ -202,9 +347,12 @@ def locked_out_dir(out_dir):
     refused (``OutputBusy``) instead of running alongside the first and racing its records.
     The lock is the kernel's (``flock``), so it goes with the process however that ends."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / LOCK_FILE
-    handle = open(path, "a+")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        handle = open(path, "a+")
+    except OSError as e:
+        raise StoreError(f"cannot write {path}: {e.strerror or e}") from e
     try:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -213,10 +361,13 @@ def locked_out_dir(out_dir):
             holder = handle.read().strip() or "another process"
             raise OutputBusy(f"--out: {out_dir} is in use by a running sweep (pid {holder}); "
                              "wait for it to finish or choose another folder") from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(str(os.getpid()))
-        handle.flush()
+        try:
+            handle.seek(0)
+            handle.truncate()
+            handle.write(str(os.getpid()))
+            handle.flush()
+        except OSError as e:
+            raise StoreError(f"cannot write {path}: {e.strerror or e}") from e
         yield
     finally:
         handle.close()
