@@ -17,6 +17,7 @@ import time
 import pytest
 
 from dct_drake import sweep
+from dct_drake.sweep.executors import LocalExecutor
 from dct_drake.sweep.store import (
     OutputBusy, StoreError, load_done, locked_out_dir, write_atomically)
 
@@ -35,12 +36,12 @@ def _start(out, cwd):
                             start_new_session=True)
 
 
-def _wait_for(predicate, timeout_s):
+def _wait_for(predicate, timeout_s, poll_s=0.2):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if predicate():
             return True
-        time.sleep(0.2)
+        time.sleep(poll_s)
     return False
 
 
@@ -246,3 +247,113 @@ def test_a_changed_scenario_file_runs_its_trials_again_keeping_the_old_records(t
     printed = capsys.readouterr()
     assert "0 trial(s) run, 2 resumed, 0 raised;" in printed.out
     assert len(_files(folder)) == 6
+
+
+# --- SIGKILL of the bench and of a pool worker. ---------------------------------------------
+
+KILLED = ["--scenarios", "translation_zigzag", "--methods", "pbvs,ibvs", "--attempts", "3",
+          "--duration", "0.3"]
+"""The sweep the kill tests interrupt: 6 trials."""
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """results.csv (``_results``) of the ``KILLED`` sweep run start to end."""
+    out = tmp_path_factory.mktemp("uninterrupted") / "out"
+    assert sweep.main([*KILLED, "--workers", "0", "--out", str(out)]) == 0
+    return _results(out)
+
+
+def _kill_run(command, cwd, out, kill):
+    """Starts ``command``, calls ``kill(pid)`` once the first record is stored, and returns the
+    finished process's exit code, stdout and stderr."""
+    bench = subprocess.Popen(command, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, start_new_session=True)
+    try:
+        assert _wait_for(lambda: _records(out), 180, poll_s=0.02), bench.stderr.read()
+        kill(bench.pid)
+        printed, err = bench.communicate(timeout=120)
+    finally:
+        if bench.poll() is None:
+            os.killpg(bench.pid, signal.SIGKILL)
+    return bench.returncode, printed, err
+
+
+def test_a_resume_after_sigkill_of_the_bench_equals_an_uninterrupted_run(tmp_path,
+                                                                         uninterrupted):
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "dct_drake.cli", "bench", *KILLED, "--workers", "0",
+               "--out", str(out)]
+    code, _, err = _kill_run(command, tmp_path, out, lambda pid: os.kill(pid, signal.SIGKILL))
+    assert code == -signal.SIGKILL, err
+    kept = len(_records(out))
+    assert 1 <= kept < 6
+    resumed = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True,
+                             timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resuming: {kept} of 6 trials" in resumed.stderr
+    assert len(_records(out)) == 6
+    assert _results(out) == uninterrupted
+
+
+def _pool_workers(pid):
+    """The pids of the worker processes of the local pool of the bench ``pid``."""
+    workers = []
+    for entry in Path("/proc").iterdir():
+        try:
+            parent = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            command = (entry / "cmdline").read_bytes()
+        except (OSError, ValueError, IndexError):
+            continue
+        if parent == pid and b"spawn_main" in command:
+            workers.append(int(entry.name))
+    return workers
+
+
+def test_sigkill_of_a_pool_worker_loses_its_trials_only_and_a_resume_completes(
+        tmp_path, uninterrupted):
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "dct_drake.cli", "bench", *KILLED, "--workers", "2",
+               "--out", str(out)]
+
+    def kill_a_worker(pid):
+        (worker, _) = _pool_workers(pid)
+        os.kill(worker, signal.SIGKILL)
+
+    code, printed, err = _kill_run(command, tmp_path, out, kill_a_worker)
+    assert code == 1, err
+    assert "Traceback" not in err
+    # The trials running when the worker died are lost, said so; the others ran on.
+    lost = [line for line in err.splitlines()
+            if "not run: BrokenProcessPool: a worker process died" in line]
+    assert 1 <= len(lost) <= 2, err
+    kept = len(_records(out))
+    assert kept == 6 - len(lost)
+    assert f"{6 - len(lost)} trial(s) run, 0 resumed, 0 raised, {len(lost)} lost" in printed
+    resumed = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True,
+                             timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resuming: {kept} of 6 trials" in resumed.stderr
+    assert _results(out) == uninterrupted
+
+
+def _run_or_die(task):
+    """A pool task: ``"die"`` kills its worker process (as the kernel's OOM killer would)."""
+    if task == "die":
+        os.kill(os.getpid(), signal.SIGKILL)
+    return {"task": task}
+
+
+def test_a_dead_worker_loses_the_trials_running_and_the_pool_goes_on():
+    tasks = [0, 1, "die", 3, 4, 5]
+    done = list(LocalExecutor(workers=2).run(tasks, function=_run_or_die))
+    assert sorted(str(d.task) for d in done) == sorted(str(t) for t in tasks)
+    lost = [d.task for d in done if d.record is None]
+    # The dying trial, and at most the one beside it.
+    assert "die" in lost and len(lost) <= 2 and set(lost) <= {0, 1, "die", 3}
+    assert all(d.record == {"task": d.task} for d in done if d.task not in lost)
+    # Workers that die on every trial: two pools in a row finish none, the rest are lost.
+    done = list(LocalExecutor(workers=2).run(["die"] * 5, function=_run_or_die))
+    assert [d.record for d in done] == [None] * 5
+    assert [d.lost for d in done].count("two pools in a row broke before finishing a "
+                                        "trial") == 1

@@ -11,7 +11,9 @@ machine (the tests use it), and our tasks are plain functions over picklable spe
 exactly Dask's ``Client.submit``; we need no actors, object store or GPU scheduling.
 """
 
+import collections
 import concurrent.futures
+from concurrent.futures.process import BrokenProcessPool
 import dataclasses as dc
 import multiprocessing
 import os
@@ -43,7 +45,11 @@ def _ignore_interrupts():
 class LocalExecutor:
     """``workers`` spawned processes (default ``os.cpu_count()``), or this process when 0.
 
-    The pool uses "spawn": Drake objects do not survive ``fork``.
+    The pool uses "spawn": Drake objects do not survive ``fork``. It holds one trial per
+    worker, so a worker that dies (killed, or a crash in C++) loses the trials running then,
+    its own and those the broken pool stops beside it, and no others: the rest go on in a new
+    pool. When two pools in a row break before finishing a trial, the workers cannot run here
+    and the rest are lost (a re-run retries them).
     """
 
     def __init__(self, *, workers=None):
@@ -70,21 +76,51 @@ class LocalExecutor:
                 else:
                     yield Completion(task=task, record=record)
             return
-        context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(
-            max_workers=min(self.workers, len(tasks)), mp_context=context,
-            initializer=_ignore_interrupts,
-        ) as pool:
-            futures = {pool.submit(function, task): task for task in tasks}
+        queue = collections.deque(tasks)
+        barren = 0
+        while queue:
+            finished = yield from self._run_pool(queue, function)
+            barren = 0 if finished else barren + 1
+            if barren == 2:
+                for task in queue:
+                    yield Completion(task=task, lost="two pools in a row broke before "
+                                                     "finishing a trial")
+                return
+
+    def _run_pool(self, queue, function):
+        """Runs the tasks of ``queue`` (taking them from it) on a new pool until it is empty
+        or the pool breaks; returns how many finished."""
+        workers = min(self.workers, len(queue))
+        pool = concurrent.futures.ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+            initializer=_ignore_interrupts)
+        running, finished, broken = {}, 0, False
+        with pool:
             try:
-                for future in concurrent.futures.as_completed(futures):
-                    try:
-                        record = future.result()
-                    except Exception as e:
-                        # E.g. BrokenProcessPool: a worker died (a crash in C++).
-                        yield Completion(task=futures[future], lost=f"{type(e).__name__}: {e}")
-                    else:
-                        yield Completion(task=futures[future], record=record)
+                while running or (queue and not broken):
+                    while queue and not broken and len(running) < workers:
+                        try:
+                            future = pool.submit(function, queue[0])
+                        except BrokenProcessPool:  # Broken before its running trials failed.
+                            broken = True
+                        else:
+                            running[future] = queue.popleft()
+                    done, _ = concurrent.futures.wait(
+                        running, return_when=concurrent.futures.FIRST_COMPLETED)
+                    for future in done:
+                        task = running.pop(future)
+                        try:
+                            record = future.result()
+                        except BrokenProcessPool as e:
+                            broken = True
+                            yield Completion(task=task, lost=(
+                                f"{type(e).__name__}: a worker process died while this trial "
+                                "or one beside it ran"))
+                        except Exception as e:
+                            yield Completion(task=task, lost=f"{type(e).__name__}: {e}")
+                        else:
+                            finished += 1
+                            yield Completion(task=task, record=record)
             except BaseException:
                 # Ctrl-C: drop the queued trials and stop the running ones (their workers
                 # ignore SIGINT) rather than wait for them; what finished is stored already.
@@ -93,6 +129,7 @@ class LocalExecutor:
                 for process in list(processes.values()):
                     process.terminate()
                 raise
+        return finished
 
 
 class DaskExecutor:
