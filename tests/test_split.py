@@ -14,8 +14,10 @@ from dct_drake.models import scenarios_dir
 from dct_drake.sweep import cli as sweep_cli
 from dct_drake.sweep.split import (
     TEST_SEED_OFFSET, add_split_argument, split_of, trial_seed)
+from dct_drake.metrics import METRICS_VERSION
 from dct_drake.sweep.store import (
-    load_done, read_results_csv, record_path, record_to_row, store_record, write_table)
+    BadRecord, load_done, read_results_csv, record_path, record_to_row, store_record,
+    write_table)
 from dct_drake.sweep.tasks import TrialTask
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -148,7 +150,8 @@ def test_run_split_and_attempt_choose_the_benchs_seed(tmp_path, monkeypatch, cap
 def _record(split=None, seed=0):
     record = {"scenario": "s", "category": "mixed", "method": "dct", "attempt": 0,
               "seed": seed, "scenario_digest": "d", "variant": [["plant", "kinematic"]],
-              "error": "", "wall_time_s": 1.0, "metrics": None}
+              "error": "", "wall_time_s": 1.0,
+              "metrics": {"success": False, "metrics_version": METRICS_VERSION}}
     if split is not None:
         record["split"] = split
     return record
@@ -177,9 +180,11 @@ def test_dev_and_test_records_of_one_trial_coexist_and_old_ones_read_as_dev(tmp_
     assert [row["split"] for row in rows] == ["dev", "test"]
     assert list(rows[0])[:7] == ["scenario", "category", "method", "estimator", "split",
                                 "attempt", "seed"]
-    # A record whose split is not the task's is not its trial, whatever its place and seed.
+    # A record whose split is not the task's is not its trial, whatever its place and seed:
+    # the resume sets it aside (``BadRecord``).
     record_path(tmp_path, *dev.key).write_text(json.dumps(_record("test", seed=0)))
-    assert load_done(tmp_path, dev) is None
+    with pytest.raises(BadRecord, match="split 'test', not 'dev'"):
+        load_done(tmp_path, dev)
 
 
 def test_results_rows_carry_the_split_and_old_tables_read_as_dev(tmp_path):
