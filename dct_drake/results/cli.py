@@ -69,6 +69,14 @@ def _tables(args):
     return tables_main(argv)
 
 
+def _credit(args):
+    from dct_drake.results.credit import credit_main
+
+    _existing("FILTERED", args.filtered)
+    _existing("RAW", args.raw)
+    return credit_main(args)
+
+
 def add_results_commands(commands):
     """Adds ``results`` and its tools to the ``dct-drake`` subparsers ``commands``."""
     from dct_drake.sweep.split import SPLITS
@@ -118,6 +126,15 @@ def add_results_commands(commands):
                           help="the detector error model; default: the scenario's")
     timeline.add_argument("--step", type=float, default=1.0, help="seconds between rows")
     timeline.set_defaults(func=_timeline)
+
+    credit = tools.add_parser(
+        "credit", help="what the shared goal filter buys each method, and ours over the best")
+    credit.add_argument("filtered", type=Path, help="results.csv of the run on the filtered goal")
+    credit.add_argument("raw", type=Path, help="results.csv of the same trials, --estimator raw")
+    credit.add_argument("--methods", default=None, help="comma-separated, in table order")
+    credit.add_argument("--ours", default="dct", help="the method credited (default: dct)")
+    credit.add_argument("--out", type=Path, default=None, help="also write the table here")
+    credit.set_defaults(func=_credit)
 
     tables = tools.add_parser("tables", help="the bench tables of a results.csv")
     tables.add_argument("results", type=Path, help="results.csv of a bench run")
