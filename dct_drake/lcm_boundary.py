@@ -66,6 +66,7 @@ class MessageReason(enum.Enum):
 
     ACCEPTED = "accepted"
     NOT_NEWER = "utime not newer than the last accepted (duplicate or out of order)"
+    RESTARTED = "utime far behind the last accepted: the sender restarted (accepted)"
     LATE = "older than the allowed age on arrival"
     FROM_FUTURE = "utime after the receiver's time"
     WRONG_TYPE = "not the channel's message type (fingerprint)"
@@ -73,6 +74,11 @@ class MessageReason(enum.Enum):
     NON_FINITE = "NaN or inf in the message"
     OVER_CAP = "a joint speed above the cap"
     WRONG_CHANNEL = "on a channel nobody listens to"
+
+
+RESTART_GAP_S = 1.0
+"""A status or detection this far (s) behind the last accepted one is a restarted sender's
+(its clock began again), not a late message: the receivers take it as the new latest."""
 
 
 def empty_counts():
@@ -227,11 +233,15 @@ class NewestFilter:
 
     ``decode(data)`` returns the message (with a ``utime``) or raises ``MessageError``;
     ``offer`` counts what became of each message (``counts``, by ``MessageReason`` name) and
-    keeps it as ``latest`` only when its ``utime`` is newer than the latest's.
+    keeps it as ``latest`` only when its ``utime`` is newer than the latest's, or, with
+    ``restart_gap_s``, more than that far (s) behind it: the sender restarted and its clock
+    began again (``RESTARTED``, kept as the new latest). Without it a restarted sender's
+    messages are all ``NOT_NEWER`` until its clock passes the old one.
     """
 
-    def __init__(self, decode):
+    def __init__(self, decode, *, restart_gap_s=None):
         self._decode = decode
+        self._restart_gap_us = None if restart_gap_s is None else to_utime(restart_gap_s)
         self.latest = None
         self.counts = empty_counts()
 
@@ -246,17 +256,21 @@ class NewestFilter:
 
     def offer(self, data):
         """Checks ``data``; returns its ``MessageReason``."""
+        reason = MessageReason.ACCEPTED
         try:
             message = self._decode(data)
             self.check(message)
             if self.latest is not None and message.utime <= self.latest.utime:
-                raise MessageError(MessageReason.NOT_NEWER)
+                if (self._restart_gap_us is None
+                        or message.utime >= self.latest.utime - self._restart_gap_us):
+                    raise MessageError(MessageReason.NOT_NEWER)
+                reason = MessageReason.RESTARTED
         except MessageError as error:
             self.counts[error.reason.name] += 1
             return error.reason
         self.latest = message
-        self.counts[MessageReason.ACCEPTED.name] += 1
-        return MessageReason.ACCEPTED
+        self.counts[reason.name] += 1
+        return reason
 
 
 class CommandGate(NewestFilter):

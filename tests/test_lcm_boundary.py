@@ -223,3 +223,18 @@ def test_the_driver_setpoint_integrates_and_moves_toward_the_commanded_q(max_cor
     # One correction, at the first sample that sees the new command, then integration.
     assert desired[:2] == pytest.approx(max_correction + 11 * h * v)
     assert np.all(desired[2:] == v)
+
+
+def test_a_restarted_sender_is_taken_up_again_after_a_long_gap_back():
+    """A driver restarted mid-run starts its clock again: its statuses are far behind the
+    last accepted one. Without a restart gap they are refused for ever (the controller would
+    hold the last state); with it the first is taken as the new session's and counted."""
+    stubborn = NewestFilter(lambda data: decode_command(data, nq=NQ))
+    restarting = NewestFilter(lambda data: decode_command(data, nq=NQ), restart_gap_s=1.0)
+    order = [5.00, 5.01, 4.50, 0.00, 0.01, 0.01]  # late by 0.5 s, then a restart at 0
+    assert [stubborn.offer(_command(t)).name for t in order] == [
+        "ACCEPTED", "ACCEPTED", "NOT_NEWER", "NOT_NEWER", "NOT_NEWER", "NOT_NEWER"]
+    assert [restarting.offer(_command(t)).name for t in order] == [
+        "ACCEPTED", "ACCEPTED", "NOT_NEWER", "RESTARTED", "ACCEPTED", "NOT_NEWER"]
+    assert restarting.latest.utime == to_utime(0.01)
+    assert restarting.counts["RESTARTED"] == 1 and restarting.counts["NOT_NEWER"] == 2

@@ -30,6 +30,7 @@ from pydrake.systems.framework import LeafSystem
 from dct_drake.lcm_boundary import (
     COMMAND_CHANNEL,
     DETECTION_CHANNEL,
+    RESTART_GAP_S,
     STATUS_CHANNEL,
     WATCHDOG_S,
     ArmStatus,
@@ -295,7 +296,8 @@ class StatusReceiver(LeafSystem):
         self._inbox = inbox
         self._q0 = np.asarray(initial_q, dtype=float)
         nq = len(self._q0)
-        self._make_filter = lambda: NewestFilter(lambda data: decode_status(data, nq=nq))
+        self._make_filter = lambda: NewestFilter(lambda data: decode_status(data, nq=nq),
+                                                 restart_gap_s=RESTART_GAP_S)
         self._index = self.DeclareAbstractState(Value[object](Shared(self._make_filter())))
         self.DeclarePeriodicUnrestrictedUpdateEvent(poll_period_s, poll_offset_s, self._update)
         ticket = {self.abstract_state_ticket(self._index)}
@@ -374,7 +376,7 @@ class DetectionReceiver(LeafSystem):
         self._ramp_s = float(ramp_s)
         n = self._n
         self._make_filter = lambda: NewestFilter(
-            lambda data: decode_detection(data, num_keypoints=n))
+            lambda data: decode_detection(data, num_keypoints=n), restart_gap_s=RESTART_GAP_S)
         self._gripper_port = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
         self._index = self.DeclareAbstractState(Value[object](Shared(self._make_filter())))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
