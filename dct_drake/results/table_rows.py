@@ -6,19 +6,16 @@ listed method succeeded (``dct_drake.sweep.statistics.summarize``, the bench's s
 import math
 import statistics
 
-from dct_drake.sweep.statistics import succeeded, summarize
+from dct_drake.sweep import statistics as sweep_statistics
+from dct_drake.sweep.statistics import Z_95, succeeded, summarize
 from dct_drake.sweep.store import read_results_csv
-
-Z_95 = 1.96
 
 
 def wilson_interval(successes, trials, z=Z_95):
-    """The Wilson score interval of a binomial proportion, in percent."""
-    p = successes / trials
-    denominator = 1.0 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denominator
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
-    return 100 * (centre - half), 100 * (centre + half)
+    """The Wilson score interval of a binomial proportion, in percent
+    (``statistics.wilson_interval``)."""
+    lo, hi = sweep_statistics.wilson_interval(successes, trials, z)
+    return 100 * lo, 100 * hi
 
 
 def _pm(mean, sd, digits):

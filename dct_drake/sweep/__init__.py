@@ -23,7 +23,8 @@ end of every run; ``dct-drake faults`` and ``benchmarks/noise_sweep.py`` run on 
 
 Modules: ``plan`` (scenarios and methods of a sweep), ``split``, ``variants``, ``tasks``,
 ``executors``, ``store``, ``statistics``, ``tables``, ``figures``, ``runner`` (``run_tasks``,
-``run_bench``), ``cli``. The suite index itself is ``dct_drake.suite``.
+``run_bench``), ``breaking`` (the breaking-point search of ``dct-drake faults --to-break``),
+``cli``. The suite index itself is ``dct_drake.suite``.
 """
 
 from dct_drake.methods import METHOD_CATEGORIES, PAPER_METHODS

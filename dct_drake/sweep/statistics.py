@@ -412,6 +412,23 @@ def paired_difference(rows, *, method, reference, metric, n_boot=10000, seed=0,
     )
 
 
+Z_95 = 1.96
+"""The standard normal quantile of a central 95 % interval."""
+
+
+def wilson_interval(successes, trials, z=Z_95):
+    """The Wilson score interval (low, high) of a binomial proportion, in [0, 1]: unlike the
+    normal one it stays inside [0, 1] and is not empty at 0 or ``trials`` successes, which
+    small samples of a success rate often have. Raises ValueError without trials."""
+    if trials <= 0:
+        raise ValueError(f"trials {trials} must be at least 1")
+    p = successes / trials
+    denominator = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def mcnemar_p(b, c):
     """McNemar's exact two-sided p-value of ``b`` against ``c`` discordant trials:
     ``min(1, 2 P[X <= min(b, c)])``, X ~ Bin(b + c, 1/2); 1 when b + c = 0."""
