@@ -84,7 +84,7 @@ class SweepRun:
     aside."""
 
 
-def run_tasks(tasks, *, out_dir, executor=None, workers=None, name="bench"):
+def run_tasks(tasks, *, out_dir, executor=None, workers=None, name="bench", lock=True):
     """Runs the ``tasks`` not yet stored in ``out_dir`` on ``executor`` (entered here, only
     when a trial is pending; default ``LocalExecutor(workers=workers)``), storing each record
     as it finishes; returns a SweepRun. Tasks with the same key are one trial, run once.
@@ -93,8 +93,11 @@ def run_tasks(tasks, *, out_dir, executor=None, workers=None, name="bench"):
     ``KeyboardInterrupt`` goes on to the caller. A stored file that is not its trial's record,
     or a record of another version of its scenario, is set aside (``store.set_aside``), said on
     stderr, and its trial runs again. A failed write (a full disk) raises ``StoreError``; the
-    records stored before it stay valid."""
+    records stored before it stay valid. ``lock=False``: the caller holds the lock already
+    (a search that runs several rounds of trials on one folder)."""
     out_dir = Path(out_dir)
+    if not lock:
+        return _run_tasks(tasks, out_dir=out_dir, executor=executor, workers=workers, name=name)
     with locked_out_dir(out_dir):
         return _run_tasks(tasks, out_dir=out_dir, executor=executor, workers=workers, name=name)
 

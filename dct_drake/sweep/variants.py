@@ -31,8 +31,11 @@ NOISE_FAULTS = ("dropout_rate", "outlier_rate", "pixel_sigma_px")
 PERCEPTION_FAULTS = NOISE_FAULTS + ("latency_s",)
 """Fault axes of the perception: the noise ones and ``perception.latency_s``."""
 
-FAULT_TRANSFORMS = PERCEPTION_FAULTS + (
-    "target_speed_x_limit", "leave_view_m", "near_singular_start", "near_limit_rad")
+MOTION_FAULTS = ("target_speed_x_limit", "target_step_m", "leave_view_m")
+"""Fault axes that add target motion segments (none at level 0)."""
+START_FAULTS = ("near_singular_start", "near_limit_rad")
+"""Fault axes that change the start (costly to apply: a plant is built)."""
+FAULT_TRANSFORMS = PERCEPTION_FAULTS + MOTION_FAULTS + START_FAULTS
 """Every fault axis ``apply_fault`` knows."""
 
 STEP_ARGUMENTS = {"plant": 1, "profile": 1, "commander": 1, "noise": 1, "fault": 2, "set": 2}
@@ -105,17 +108,16 @@ def drop_neutral(scenario, variant):
     """``variant`` without the steps that leave ``scenario`` unchanged (the same typed YAML
     dump), so that e.g. a zero fault level and the base trial are one trial, stored once.
 
-    Only the steps that set a field are checked (plant, profile, commander, noise, set and the
-    ``PERCEPTION_FAULTS``; a target motion or a new start always changes the scenario); from
-    the first other step on, or one that raises, the steps are kept as given (the worker
-    reports a bad step as the trial's error)."""
+    Every step is checked but a new start (``START_FAULTS``: it always changes the scenario,
+    and building it is costly); from the first such step on, or one that raises, the steps are
+    kept as given (the worker reports a bad step as the trial's error)."""
     from dct_drake.sweep.plan import scenario_digest
 
     kept = []
     variant = as_variant(variant)
     digest = scenario_digest(scenario)
     for i, step in enumerate(variant):
-        if step[0] == "fault" and step[1] not in PERCEPTION_FAULTS:
+        if step[0] == "fault" and step[1] in START_FAULTS:
             return tuple(kept) + variant[i:]
         try:
             changed = apply_step(scenario, step)
@@ -169,6 +171,14 @@ def _perception(scenario, **fields):
     return dc.replace(scenario, perception=dc.replace(scenario.perception, **fields))
 
 
+def _y(value):
+    """``[0, value, 0]``, a segment's vector along world +y (a float array, as the scenario's
+    typed dump wants)."""
+    import numpy as np
+
+    return np.array([0.0, float(value), 0.0])
+
+
 def _with_motion(scenario, segments):
     target = dc.replace(scenario.target, motion=list(scenario.target.motion) + segments)
     return dc.replace(scenario, target=target)
@@ -178,15 +188,17 @@ def apply_fault(scenario, axis, level):
     """``scenario`` with the fault ``axis`` at ``level`` (a new Scenario; the input is kept).
 
     ``target_speed_x_limit``: a 10 cm sideways (+y) move at ``level`` times 0.5 m/s starting at
-    1 s. ``leave_view_m``: the target moves ``level`` m sideways at 0.25 m/s from 1 s, waits
-    1 s and comes back. ``near_singular_start``: the start and target of the shipped
-    scenario named ``level`` (whose start is near a singularity: Jacobian condition number 22,
-    35, 73 for obstacle_beam, obstacle_arc, obstacle_low_wall), without its obstacles, with
-    this scenario's target motion, perception and duration. ``near_limit_rad``: the start
+    1 s. ``target_step_m``: the target jumps ``level`` m sideways (+y) at 1 s.
+    ``leave_view_m``: the target moves ``level`` m sideways at 0.25 m/s from 1 s, waits 1 s
+    and comes back. A motion fault at level 0 is the scenario unchanged.
+    ``near_singular_start``: the start and target of the shipped scenario named ``level``
+    (whose start is near a singularity: Jacobian condition number 22, 35, 73 for
+    obstacle_beam, obstacle_arc, obstacle_low_wall), without its obstacles, with this
+    scenario's target motion, perception and duration. ``near_limit_rad``: the start
     configuration moved along the arm's self-motion (the grasp frame, and so the camera's view
     of the target, unchanged) until a joint is within ``level`` rad of a position limit.
     """
-    from dct_drake.scenario import Translate
+    from dct_drake.scenario import Step, Translate
 
     if axis == "near_singular_start":
         from dct_drake.models import scenarios_dir
@@ -209,21 +221,21 @@ def apply_fault(scenario, axis, level):
         return _perception(scenario, noise=dc.replace(scenario.perception.noise, **{axis: level}))
     if axis == "latency_s":
         return _perception(scenario, latency_s=level)
+    if axis in MOTION_FAULTS and level == 0:
+        return scenario
     if axis == "target_speed_x_limit":
         speed = level * CARTESIAN_SPEED_LIMIT_M_S
         return _with_motion(
-            scenario,
-            [Translate(t_start=1.0, t_end=1.0 + 0.1 / speed, velocity=[0.0, speed, 0.0])],
-        )
+            scenario, [Translate(t_start=1.0, t_end=1.0 + 0.1 / speed, velocity=_y(speed))])
+    if axis == "target_step_m":
+        return _with_motion(scenario, [Step(t=1.0, translation=_y(level))])
     if axis == "leave_view_m":
         speed, t_move = 0.25, level / 0.25
         return _with_motion(
             scenario,
             [
-                Translate(t_start=1.0, t_end=1.0 + t_move, velocity=[0.0, speed, 0.0]),
-                Translate(
-                    t_start=2.0 + t_move, t_end=2.0 + 2 * t_move, velocity=[0.0, -speed, 0.0]
-                ),
+                Translate(t_start=1.0, t_end=1.0 + t_move, velocity=_y(speed)),
+                Translate(t_start=2.0 + t_move, t_end=2.0 + 2 * t_move, velocity=_y(-speed)),
             ],
         )
     # near_limit_rad
