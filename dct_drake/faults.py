@@ -16,6 +16,13 @@ an error row. Over the whole matrix the command reports the NaN count (commanded
 logged), the samples over the joint speed cap by more than 1 % (commanded at the control rate,
 measured at the plant rate) and the errors, and writes ``faults.csv`` and
 ``success_vs_fault.png`` from the stored records.
+
+``--to-break`` searches instead, per method and axis of ``BREAK_AXES``, for the breaking
+point: the lowest level whose success rate over N attempts (N >= 10, the same seeds for every
+method and level) is below 90 % (``dct_drake.sweep.breaking``: a ladder up to the axis's
+maximum, then bisection). Each round of levels is a batch of trials on the same engine and
+store, so an interrupted search resumes and takes the same decisions; it writes
+``breaking_points.csv``, ``breaking_levels.csv`` and ``breaking_points.png``.
 """
 
 import argparse
@@ -31,8 +38,11 @@ from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.sweep.plan import duration_override, resolve_scenarios
 from dct_drake.sweep.runner import run_tasks
 from dct_drake.sweep.cli import report_interrupted, report_store_error
+from dct_drake.sweep import breaking
+from dct_drake.sweep.breaking import Axis
 from dct_drake.sweep.split import DEFAULT_SPLIT, add_split_argument, trial_seed
-from dct_drake.sweep.store import OutputBusy, StoreError, save_figure, write_table
+from dct_drake.sweep.store import (
+    OutputBusy, StoreError, locked_out_dir, save_figure, write_table)
 from dct_drake.sweep.tasks import TrialTask, run_trial_task
 from dct_drake.sweep.variants import (  # noqa: F401 (the transforms' former home)
     CARTESIAN_SPEED_LIMIT_M_S, VariantError, apply_fault, drop_neutral, self_motion_start)
@@ -66,6 +76,32 @@ DEFAULT_OUT = Path("out") / "faults"
 
 FaultsError = VariantError
 """A bad fault (an unknown axis); the message names it."""
+
+EXTRINSIC_ANGLE_PER_M_RAD = math.radians(1.0) / 0.003
+"""The hand-eye rotation error of ``extrinsic_bias_m`` per metre of its translation error
+(rad/m): 1 deg per 3 mm, a calibration that is off in both together."""
+
+SET_FAULTS = ("learned_sigma_px", "learned_correlation", "extrinsic_bias_m")
+"""Fault axes made of ``("set", field, value)`` steps rather than an ``apply_fault``
+transform."""
+
+
+def fault_steps(axis, level):
+    """The variant steps of fault ``axis`` at ``level``: ``("fault", axis, level)`` for an
+    ``apply_fault`` axis; for ``learned_sigma_px`` and ``learned_correlation`` the
+    ``learned_keypoints`` profile with its ``sigma_px`` (px) or AR(1) ``correlation`` at
+    ``level``; for ``extrinsic_bias_m`` the hand-eye error ``level`` m with its angle
+    (``EXTRINSIC_ANGLE_PER_M_RAD``), none at 0."""
+    if axis in ("learned_sigma_px", "learned_correlation"):
+        field = "sigma_px" if axis == "learned_sigma_px" else "correlation"
+        return (("profile", "learned_keypoints"),
+                ("set", f"perception.learned_keypoints.{field}", level))
+    if axis == "extrinsic_bias_m":
+        position, angle = ("null", "null") if float(level) == 0 else (
+            level, round(float(level) * EXTRINSIC_ANGLE_PER_M_RAD, 6))
+        return (("set", "perception.noise.extrinsic_bias_position_m", position),
+                ("set", "perception.noise.extrinsic_bias_angle_rad", angle))
+    return (("fault", axis, level),)
 
 
 # --- The matrix on the sweep's engine. -----------------------------------------------------
@@ -115,12 +151,13 @@ def make_tasks(scenario_path, methods, axes, *, attempts=1, seed=0, duration_s=N
 
 
 def trial_tasks(tasks):
-    """The sweep's ``TrialTask`` of each cell, in order. The variant is the fault, then the
-    plant, without the steps that leave the base scenario unchanged (``drop_neutral``): cells
-    that are the same trial get one key, and the engine runs that trial once."""
+    """The sweep's ``TrialTask`` of each cell, in order. The variant is the fault
+    (``fault_steps``), then the plant, without the steps that leave the base scenario
+    unchanged (``drop_neutral``): cells that are the same trial get one key, and the engine
+    runs that trial once."""
     from dct_drake.scenario import load_scenario
 
-    bases = {}
+    bases, kept = {}, {}
     trials = []
     for task in tasks:
         where = (task.scenario_path, task.duration_s)
@@ -131,16 +168,18 @@ def trial_tasks(tasks):
                                    overrides=duration_override(task.duration_s))
             bases[where] = resolved, loaded
         resolved, loaded = bases[where]
-        variant = (("fault", task.axis, task.level),)
+        variant = fault_steps(task.axis, task.level)
         if task.plant is not None:
             variant += (("plant", task.plant),)
         if task.estimator is not None:
             variant += (("set", "estimator", task.estimator),)
+        if (where, variant) not in kept:  # The attempts of a cell share its variant.
+            kept[where, variant] = drop_neutral(loaded, variant)
         trials.append(TrialTask(
             scenario_path=str(resolved.path), scenario=resolved.name,
             category=resolved.category, digest=resolved.digest, method=task.method,
             attempt=task.seed, seed=task.seed, duration_s=task.duration_s,
-            variant=drop_neutral(loaded, variant), method_source=task.method_source,
+            variant=kept[where, variant], method_source=task.method_source,
             split=task.split,
         ))
     return trials
@@ -294,6 +333,212 @@ def write_figure(path, rows):
     return path
 
 
+# --- To the breaking point (``--to-break``). -----------------------------------------------
+
+BREAK_AXES = {axis.name: axis for axis in (
+    Axis(name="dropout_rate", zero=0.0, start=0.25, maximum=0.95, growth="toward_max"),
+    Axis(name="latency_s", zero=0.03, start=0.05, maximum=0.5, unit="s"),
+    Axis(name="outlier_rate", zero=0.0, start=0.1, maximum=0.5),
+    Axis(name="pixel_sigma_px", zero=0.5, start=1.0, maximum=10.0, unit="px"),
+    Axis(name="learned_sigma_px", start=1.5, maximum=20.0, unit="px"),
+    Axis(name="learned_correlation", start=0.5, maximum=0.99, growth="toward_max"),
+    Axis(name="target_speed_x_limit", zero=0.0, start=0.5, maximum=4.0),
+    Axis(name="target_step_m", zero=0.0, start=0.02, maximum=0.32, unit="m"),
+    Axis(name="extrinsic_bias_m", zero=0.0, start=0.002, maximum=0.03, unit="m"),
+)}
+"""The axes of ``--to-break``, each from its zero (the shipped base scenario's own value: no
+dropouts, its 30 ms latency and 0.5 px noise, no extra motion, an exact calibration; so the
+zero levels are one trial, shared) up to its maximum. The learned detector's axes have no
+zero: their base is another profile (``learned_keypoints`` at its defaults, 3 px and 0.8)."""
+
+MIN_BREAK_ATTEMPTS = 10
+"""Fewest attempts per level of ``--to-break``: with fewer, one failure is already below 90 %."""
+
+
+@dc.dataclass(kw_only=True)
+class BreakSummary:
+    """What a ``--to-break`` search found and ran."""
+
+    points: dict
+    """``{(method, axis): BreakingPoint}`` of every search that finished, in search order."""
+    incomplete: dict
+    """``{(method, axis): why}`` of the searches stopped by trials that were not run (a broken
+    worker): a re-run resumes them."""
+    rows: list
+    """The faults.csv-like row of every trial the searches read (``fault_row``)."""
+    distinct: int = 0
+    ran: int = 0
+    rounds: int = 0
+
+
+def run_to_break(scenario_path, methods, axes, *, attempts=MIN_BREAK_ATTEMPTS, seed=0,
+                 duration_s=None, plant=None, estimator=None, split=DEFAULT_SPLIT,
+                 out_dir=DEFAULT_OUT, executor=None, workers=None):
+    """Searches the breaking point of every method on every axis of ``axes`` (names of
+    ``BREAK_AXES``), ``attempts`` trials per level (seeds ``trial_seed(seed, split, a)``, the
+    same for every method and level), and writes ``breaking_points.csv``,
+    ``breaking_levels.csv`` and ``breaking_points.png`` to ``out_dir``; returns a
+    BreakSummary.
+
+    The searches run in lockstep: each round gathers the next level of every unfinished
+    search and runs those trials in one ``run_tasks`` batch (stored under ``OUT/trials``;
+    equal trials, e.g. the shared zero level, run once). The decisions depend on the stored
+    outcomes only, so a re-run after an interruption replays the rounds from the store and
+    goes on where it stopped. A trial that raised counts as a failure."""
+    out_dir = Path(out_dir)
+    cells = [(method, axis) for method in methods for axis in axes]
+    outcomes = {cell: {} for cell in cells}
+    incomplete, rows, keys = {}, {}, set()
+    summary = BreakSummary(points={}, incomplete=incomplete, rows=[])
+    with locked_out_dir(out_dir):
+        while True:
+            wanted = {}
+            for cell in cells:
+                if cell not in incomplete:
+                    level = breaking.next_level(BREAK_AXES[cell[1]], outcomes[cell])
+                    if level is not None:
+                        wanted[cell] = level
+            if not wanted:
+                break
+            summary.rounds += 1
+            tasks = {cell: make_tasks(scenario_path, [cell[0]], {cell[1]: (level,)},
+                                      attempts=attempts, seed=seed, duration_s=duration_s,
+                                      plant=plant, estimator=estimator, split=split)
+                     for cell, level in wanted.items()}
+            batch = trial_tasks([task for cell_tasks in tasks.values() for task in cell_tasks])
+            trials = {cell: batch[k * attempts:(k + 1) * attempts]
+                      for k, cell in enumerate(tasks)}
+            run = run_tasks(batch, out_dir=out_dir, executor=executor, workers=workers,
+                            name="faults --to-break", lock=False)
+            summary.ran += run.ran
+            for cell, level in wanted.items():
+                lost = [run.lost.get(t.key, "not run") for t in trials[cell]
+                        if t.key not in run.records]
+                if lost:
+                    incomplete[cell] = (f"{len(lost)} trial(s) at level {level} not run: "
+                                        f"{lost[0]}")
+                    continue
+                cell_rows = [fault_row(task, run.records[trial.key])
+                             for task, trial in zip(tasks[cell], trials[cell])]
+                outcomes[cell][level] = (
+                    sum(bool(row.get("success")) and not row["error"] for row in cell_rows),
+                    len(cell_rows))
+                for task, trial, row in zip(tasks[cell], trials[cell], cell_rows):
+                    keys.add(trial.key)
+                    rows[(task.method, task.axis, task.level, task.seed)] = row
+    summary.points = {cell: breaking.breaking_point(BREAK_AXES[cell[1]], outcomes[cell])
+                      for cell in cells if cell not in incomplete}
+    summary.rows, summary.distinct = list(rows.values()), len(keys)
+    write_table(out_dir / "breaking_points.csv", breaking_point_rows(summary, methods, axes))
+    write_table(out_dir / "breaking_levels.csv", breaking_level_rows(summary))
+    write_breaking_figure(out_dir / "breaking_points.png", summary, methods, axes)
+    return summary
+
+
+def _level_columns(prefix, outcome):
+    if outcome is None:
+        return {f"{prefix}_level": None, f"{prefix}_successes": None,
+                f"{prefix}_trials": None, f"{prefix}_sr": None, f"{prefix}_sr_low": None,
+                f"{prefix}_sr_high": None}
+    return {f"{prefix}_level": outcome.level, f"{prefix}_successes": outcome.successes,
+            f"{prefix}_trials": outcome.trials, f"{prefix}_sr": round(outcome.rate, 4),
+            f"{prefix}_sr_low": round(outcome.low, 4),
+            f"{prefix}_sr_high": round(outcome.high, 4)}
+
+
+def breaking_result(point):
+    """The one-line reading of a BreakingPoint, e.g. ``breaks at 0.3 (passes 0.275)``,
+    ``breaks at 0.03, the first level``, ``not broken up to 0.5``."""
+    if not point.broken:
+        return f"not broken up to {point.maximum:g}"
+    if point.passing is None:
+        return f"breaks at {point.breaking.level:g}, the first level"
+    return f"breaks at {point.breaking.level:g} (passes {point.passing.level:g})"
+
+
+def breaking_point_rows(summary, methods, axes):
+    """The rows of ``breaking_points.csv``: per method and axis the breaking level (the first
+    failing one; empty when not broken) and the last passing level, each with its successes,
+    trials, success rate and 95 % Wilson interval, and the levels and trials the search
+    ran."""
+    rows = []
+    for method in methods:
+        for axis in axes:
+            cell = (method, axis)
+            row = {"method": method, "axis": axis, "unit": BREAK_AXES[axis].unit,
+                   "maximum": BREAK_AXES[axis].maximum}
+            point = summary.points.get(cell)
+            if point is None:
+                row.update(result=f"incomplete: {summary.incomplete[cell]}", broken=None)
+                rows.append(row)
+                continue
+            row.update(result=breaking_result(point), broken=point.broken)
+            row.update(_level_columns("breaking", point.breaking))
+            row.update(_level_columns("passing", point.passing))
+            row.update(levels_tested=len(point.tested),
+                       trials=sum(t.trials for t in point.tested))
+            rows.append(row)
+    return rows
+
+
+def breaking_level_rows(summary):
+    """The rows of ``breaking_levels.csv``: every level each search tested, in test order,
+    with its successes, trials, success rate, Wilson interval and whether it passed."""
+    return [
+        {"method": method, "axis": axis, "order": k, "level": t.level,
+         "successes": t.successes, "trials": t.trials, "sr": round(t.rate, 4),
+         "sr_low": round(t.low, 4), "sr_high": round(t.high, 4), "passed": t.passed}
+        for (method, axis), point in summary.points.items()
+        for k, t in enumerate(point.tested)
+    ]
+
+
+def write_breaking_figure(path, summary, methods, axes):
+    """The breaking level of each method on each axis, as a fraction of the axis's maximum:
+    a dot at the breaking level with a line from the last passing one, a triangle at 1 for
+    "not broken up to the maximum"."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 1.0 + len(axes) * (0.25 + 0.07 * len(methods))))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    offsets = [0.0] if len(methods) == 1 else [
+        0.7 * (j / (len(methods) - 1) - 0.5) for j in range(len(methods))]
+    for i in range(1, len(axes)):
+        ax.axhline(i - 0.5, color="0.85", lw=0.8)
+    for j, method in enumerate(methods):
+        color = colors[j % len(colors)]
+        for i, axis in enumerate(axes):
+            point = summary.points.get((method, axis))
+            if point is None:
+                continue
+            y = i + offsets[j]
+            if not point.broken:
+                ax.plot([1.0], [y], marker=">", color=color, markersize=7, linestyle="none")
+                continue
+            x = point.breaking.level / point.maximum
+            if point.passing is not None:
+                ax.plot([point.passing.level / point.maximum, x], [y, y], color=color, lw=1.5)
+            ax.plot([x], [y], marker="o", color=color, markersize=6, linestyle="none")
+        ax.plot([], [], marker="s", color=color, linestyle="none", label=method)
+    ax.plot([], [], marker="o", color="gray", linestyle="-", label="breaks (from last pass)")
+    ax.plot([], [], marker=">", color="gray", linestyle="none", label="not broken up to max")
+    ax.set_yticks(range(len(axes)), [
+        f"{axis}\n(max {BREAK_AXES[axis].maximum:g} {BREAK_AXES[axis].unit})".replace(" )", ")")
+        for axis in axes], fontsize="small")
+    ax.set_ylim(len(axes) - 0.5, -0.5)
+    ax.set_xlim(-0.02, 1.05)
+    ax.set_xlabel("breaking level / axis maximum (success < 90 %)")
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(fontsize="x-small", loc="center left", bbox_to_anchor=(1.01, 0.5))
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 # --- Command line. -------------------------------------------------------------------------
 
 
@@ -311,7 +556,18 @@ def add_faults_arguments(parser):
         "--scenario", type=Path, default=None,
         help=f"base scenario YAML (default: the shipped {DEFAULT_SCENARIO})",
     )
-    parser.add_argument("--attempts", type=int, default=1, help="seeds per level (default 1)")
+    parser.add_argument(
+        "--attempts", type=int, default=None,
+        help=f"seeds per level (default 1; with --to-break {MIN_BREAK_ATTEMPTS}, and no fewer)")
+    parser.add_argument(
+        "--to-break", action="store_true",
+        help="search each method's breaking point on each axis (success below 90 %% over "
+             "--attempts seeds; a ladder of levels, then bisection) instead of the matrix; "
+             "writes breaking_points.csv and breaking_points.png; kinematic arm by default")
+    parser.add_argument(
+        "--axes", default=None,
+        help="comma-separated fault axes (default: every axis of the matrix, or with "
+             f"--to-break: {', '.join(BREAK_AXES)})")
     add_split_argument(parser)
     parser.add_argument(
         "--duration", type=float, default=DEFAULT_DURATION_S,
@@ -351,9 +607,21 @@ FAULTS_RANGES = [
 """The ``faults`` flags' ranges (checked before any trial runs)."""
 
 
+def parse_axes(text, known):
+    """The axis list of ``--axes`` (comma-separated names of ``known``); raises InputError
+    for an unknown or an empty one."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in known]
+    if unknown or not names:
+        problem = f"unknown axis {', '.join(map(repr, unknown))}" if unknown else "empty"
+        raise InputError(f"--axes: {problem}; choose from {', '.join(known)}")
+    return list(dict.fromkeys(names))
+
+
 def faults_main(args):
-    """``dct-drake faults``: runs the matrix, prints the totals; exit 0 when the matrix ran
-    clean (no NaN, no cap violation, no error), 1 otherwise, 2 on bad input."""
+    """``dct-drake faults``: runs the matrix (or with ``--to-break`` the breaking-point
+    search), prints the totals; exit 0 when it ran clean (no NaN, no cap violation, no error,
+    every search finished), 1 otherwise, 2 on bad input."""
     from dct_drake.sweep.plan import BenchError, parse_methods
     from dct_drake.models import scenarios_dir
     from dct_drake.scenario import load_scenario
@@ -361,10 +629,22 @@ def faults_main(args):
     def fail(field, problem):
         raise InputError(f"--{field}: {problem}")
 
+    to_break = getattr(args, "to_break", False)
+    if args.attempts is None:
+        args = argparse.Namespace(
+            **{**vars(args), "attempts": MIN_BREAK_ATTEMPTS if to_break else 1})
     scenario = args.scenario or scenarios_dir() / DEFAULT_SCENARIO
     try:
         methods = parse_methods(args.methods)
         check_table(args, FAULTS_RANGES, fail)
+        if to_break and args.attempts < MIN_BREAK_ATTEMPTS:
+            fail("attempts", f"{args.attempts} is too few for --to-break; at least "
+                             f"{MIN_BREAK_ATTEMPTS} (with fewer one failure is below 90 %)")
+        if to_break and args.quick:
+            fail("quick", "not with --to-break (choose the axes with --axes)")
+        known = BREAK_AXES if to_break else QUICK_AXES if args.quick else FAULT_AXES
+        axes = list(known) if getattr(args, "axes", None) is None else parse_axes(
+            args.axes, known)
         if not Path(scenario).is_file():
             fail("scenario", f"{scenario}: file not found")
         load_scenario(scenario)  # A bad base scenario is refused before any trial.
@@ -373,13 +653,19 @@ def faults_main(args):
     except (BenchError, InputError) as e:
         print(f"dct-drake faults: {e}", file=sys.stderr)
         return 2
-    axes = QUICK_AXES if args.quick else FAULT_AXES
-    tasks = make_tasks(scenario, methods, axes, attempts=args.attempts,
-                       duration_s=args.duration, plant=args.plant, estimator=args.estimator,
-                       split=getattr(args, "split", DEFAULT_SPLIT))
+    split = getattr(args, "split", DEFAULT_SPLIT)
     start = time.perf_counter()
     try:
-        summary = run_faults(tasks, out_dir=args.out, executor=executor)
+        if to_break:
+            summary = run_to_break(
+                scenario, methods, axes, attempts=args.attempts, duration_s=args.duration,
+                plant=args.plant or "kinematic", estimator=args.estimator, split=split,
+                out_dir=args.out, executor=executor)
+        else:
+            tasks = make_tasks(scenario, methods, {axis: known[axis] for axis in axes},
+                               attempts=args.attempts, duration_s=args.duration,
+                               plant=args.plant, estimator=args.estimator, split=split)
+            summary = run_faults(tasks, out_dir=args.out, executor=executor)
     except (BenchError, OutputBusy) as e:  # e.g. a Dask scheduler out of reach, a busy --out
         print(f"dct-drake faults: {e}", file=sys.stderr)
         return 2
@@ -388,6 +674,9 @@ def faults_main(args):
     except StoreError as e:  # E.g. a full disk.
         return report_store_error("faults", args.out, e)
     wall = time.perf_counter() - start
+    if to_break:
+        return _report_to_break(summary, methods, axes, wall=wall, out_dir=Path(args.out),
+                                split=split)
     print(
         f"faults: {summary.trials} trials ({summary.distinct} distinct, {summary.ran} run now) "
         f"in {wall:.0f} s ({summary.cpu_time_s:.0f} s CPU in the trials); "
@@ -396,9 +685,30 @@ def faults_main(args):
         f"max measured speed {summary.max_measured_speed_over_cap:.4f} of the cap"
     )
     print(f"wrote {Path(args.out) / 'faults.csv'} and {Path(args.out) / 'success_vs_fault.png'} "
-          f"({getattr(args, 'split', DEFAULT_SPLIT)} split)")
+          f"({split} split)")
     clean = summary.nan == 0 and summary.cap_violations == 0 and summary.errors == 0
     return 0 if clean else 1
+
+
+def _report_to_break(summary, methods, axes, *, wall, out_dir, split):
+    """Prints a ``--to-break`` search's totals and one line per method and axis; returns the
+    exit code."""
+    totals = summarize(summary.rows)
+    print(
+        f"faults --to-break: {len(methods)} method(s) x {len(axes)} axis(es) in "
+        f"{summary.rounds} round(s), {summary.distinct} distinct trials ({summary.ran} run "
+        f"now) in {wall:.0f} s; NaN {totals.nan}, cap violations {totals.cap_violations} "
+        f"(> 1 % over), errors {totals.errors}")
+    for (method, axis), point in summary.points.items():
+        shown = point.breaking if point.broken else point.passing
+        print(f"  {method} {axis}: {breaking_result(point)} [SR {shown.successes}/"
+              f"{shown.trials}, 95 % CI {100 * shown.low:.0f}-{100 * shown.high:.0f} %]")
+    for (method, axis), why in summary.incomplete.items():
+        print(f"  {method} {axis}: incomplete: {why}")
+    print(f"wrote {out_dir / 'breaking_points.csv'}, {out_dir / 'breaking_levels.csv'} and "
+          f"{out_dir / 'breaking_points.png'} ({split} split)")
+    clean = totals.nan == 0 and totals.cap_violations == 0 and totals.errors == 0
+    return 0 if clean and not summary.incomplete else 1
 
 
 def main(argv=None):
