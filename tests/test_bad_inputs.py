@@ -767,9 +767,11 @@ def test_error_is_a_value_error_with_one_short_line(tmp_path):
 
 
 def test_the_ranges_script_prints_a_row_for_every_check():
-    """scripts/input_ranges.py (the README table) prints one row per checked row."""
+    """scripts/input_ranges.py (the documentation's "Input ranges" tables) prints one row per
+    checked row."""
     from dct_drake.verify_arguments import VERIFY_RANGES
     from dct_drake.demos import DEMO_RANGES
+    from dct_drake.faults import FAULTS_RANGES
     from dct_drake.scenario import (
         FAULT_RANGES,
         OBSTACLE_RANGES,
@@ -783,9 +785,12 @@ def test_the_ranges_script_prints_a_row_for_every_check():
                           check=True, timeout=120).stdout
     rows = [line for line in text.splitlines() if line.startswith("| `")]
     tables = [SCENARIO_RANGES, PERCEPTION_RANGES, FAULT_RANGES, OBSTACLE_RANGES, DEMO_RANGES,
-              VERIFY_RANGES, *SEGMENT_RANGES.values()]
+              VERIFY_RANGES, FAULTS_RANGES, *SEGMENT_RANGES.values()]
     checks = sum(len(list(validation.leaf_rows(table))) for table in tables)
-    flags = 6  # run --seed, --out, --html, bench --attempts, --workers, --duration
+    # Written out in dct_drake.reference.flag_ranges_table: run --seed, --out, --html, bench
+    # --attempts, --workers, --duration, --reference, --override, run --attempt, --split,
+    # record-demo --duration, --out, --from-log.
+    flags = 13
     assert len(rows) == checks + flags
     for row in rows:
         assert row.count(" | ") >= 2, row  # field | allowed | why
