@@ -6,7 +6,7 @@ Pure numpy; every function is vectorized over the samples of a trial (n ~ 1e4).
 Frames and notation: G is the grasp frame on the gripper, Goal the desired grasp pose (the true
 target pose composed with the grasp offset), both measured in the world frame W.
 
-Definitions (the README quotes these):
+Definitions (the documentation's Metrics page quotes these):
 
 - Position error, per axis: ``e = p_WGoal - p_WG`` (m), the paper's ``e_x = x_e - x``
   (expected minus actual). Its norm ``|e|`` is "the position error".

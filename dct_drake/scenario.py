@@ -809,7 +809,8 @@ def _untagged(item):
 # (a Bound for a number or vector, a Choice for a name, a Rule for a condition across fields);
 # a section that is a component's own dataclass (``dct``, ``perception.noise``, ...) is a
 # Section row of the component's table, which lives beside the component and which it checks
-# itself with. README's "Input ranges" table is printed from these rows (``ranges_markdown``).
+# itself with. The documentation's "Input ranges" page is generated from these rows
+# (``dct_drake.reference``).
 
 MAX_DURATION_S = 600.0
 MIN_CONTROL_TICKS = 10

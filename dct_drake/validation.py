@@ -11,7 +11,7 @@ Three kinds of checks live here:
   duplicate keys, one document), checked with PyYAML's parser before any YAML object is
   built, so that a few-kB "billion laughs" alias bomb is refused in milliseconds;
 - table-driven ranges (``Bound``, ``Choice``, ``Rule``): one row per field, with the reason,
-  so the README table (``ranges_markdown``) and the checks come from the same rows. A
+  so the documentation's tables (``ranges_markdown``) and the checks come from the same rows. A
   component's rows live beside it (``camera.CAMERA_NOISE_RANGES``, ...): it checks itself with
   them (``check_component``) and the scenario applies the same rows under its field
   (``Section``);

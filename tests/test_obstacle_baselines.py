@@ -117,7 +117,7 @@ def test_predictive_obstacle_stays_clear_of_the_wall(wall_trials):
 
 def test_global_plan_opt_stays_clear_of_the_wall(wall_trials):
     # Collision-free. Not a success here: the planned swing takes the target out of the wrist
-    # camera's view (``target_lost``), as the README's obstacle table reports.
+    # camera's view (``target_lost``), as the results page's obstacle table reports.
     m = wall_trials["global-plan-opt"]
     assert not m.collision
 

@@ -105,7 +105,7 @@ def add_results_commands(commands):
     merge.add_argument("--out", type=Path, required=True, help="merged results.csv to write")
     merge.set_defaults(func=_merge)
 
-    rows = tools.add_parser("rows", help="the README's Table I rows of a results.csv")
+    rows = tools.add_parser("rows", help="the results page's Table I rows of a results.csv")
     rows.add_argument("results", type=Path)
     rows.add_argument("methods", help="comma-separated, in table order")
     rows.set_defaults(func=_rows)

@@ -1,4 +1,4 @@
-"""The README's Table I rows from a results.csv (``dct-drake results rows``): per method Dur.,
+"""The results page's Table I rows from a results.csv (``dct-drake results rows``): per method Dur.,
 PE and final APE over its successful trials, SR with its 95 % Wilson interval, whole-trial
 OS/OC split into the target's and the controller's exits, and Dur. and PE over the trials every
 listed method succeeded (``dct_drake.sweep.statistics.summarize``, the bench's statistics)."""

@@ -1,4 +1,4 @@
-"""The dev/test split of the trial seeds: every tuning run reads dev seeds, the README's tables
+"""The dev/test split of the trial seeds: every tuning run reads dev seeds, the reported tables
 are run once on test seeds, and the two never share a seed.
 
 Attempt ``a`` of a scenario whose seed is ``s`` runs with seed ``s + a`` on the dev split (the

@@ -1,0 +1,128 @@
+"""The documentation's generated reference pages hold every row of what they document, the
+site's hook writes them, and the README's links lead to files that exist."""
+
+import argparse
+from pathlib import Path
+import re
+
+import pytest
+
+from dct_drake import reference
+from dct_drake.cli import _make_parser
+from dct_drake.demos import DEMO_RANGES
+from dct_drake.faults import FAULTS_RANGES
+from dct_drake.methods.registry import BUILTIN_METHODS
+from dct_drake.scenario import (
+    FAULT_RANGES,
+    OBSTACLE_RANGES,
+    PERCEPTION_RANGES,
+    SCENARIO_RANGES,
+    SEGMENT_RANGES,
+)
+from dct_drake.validation import leaf_rows
+from dct_drake.verify_arguments import VERIFY_RANGES
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _table_rows(page):
+    return [line for line in page.splitlines() if line.startswith("| `")]
+
+
+def test_the_input_ranges_page_has_every_checked_row():
+    page = reference.input_ranges_page()
+    rows = _table_rows(page)
+    sections = [("", SCENARIO_RANGES), ("perception.", PERCEPTION_RANGES),
+                ("perception.faults[].", FAULT_RANGES), ("obstacles[].", OBSTACLE_RANGES),
+                ("demonstration CSV: ", DEMO_RANGES), ("faults --", FAULTS_RANGES)]
+    sections += [(f"target.motion[].{cls.__name__}.", table)
+                 for cls, table in SEGMENT_RANGES.items()]
+    expected = 0
+    for prefix, table in sections:
+        for row in table:
+            # The row's own markdown (a section's: one line per row of its component's
+            # table), except `method`, whose choices are the registry's.
+            if row.field != "method":
+                for line in row.markdown_row(prefix).splitlines():
+                    assert line in page, (prefix, row.field, line)
+        expected += len(list(leaf_rows(table)))
+    expected += len(list(leaf_rows(VERIFY_RANGES)))
+    assert "| `--eta-range` |" in page and "| `--goal-amplitude` |" in page
+    for name in (spec.name for spec in BUILTIN_METHODS):
+        assert f"`{name}`" in page.split("| `method` |")[1].split("\n")[0]
+    assert len(rows) == expected + 13  # the flags written out in flag_ranges_table
+
+
+def test_the_methods_page_has_every_builtin_method_as_one_row():
+    page = reference.methods_page()
+    rows = _table_rows(page)
+    assert len(rows) == len(BUILTIN_METHODS)
+    for spec, row in zip(BUILTIN_METHODS, rows):
+        cells = [cell.strip() for cell in row.strip("|").split(" | ")]
+        assert cells[0].split()[0] == f"`{spec.name}`"
+        assert cells[1] == spec.category and cells[2] == f"`{spec.estimator}`"
+        assert cells[4] == spec.description
+    ablation = rows[[s.name for s in BUILTIN_METHODS].index("dct-no-feedforward")]
+    assert "`{dct_tracker: {feedforward: false}}`" in ablation
+
+
+def test_the_commands_page_has_every_command_and_argument():
+    page = reference.commands_page()
+
+    def walk(prefix, parser):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    assert f"`{prefix} {name}`" in page, name
+                    walk(f"{prefix} {name}", sub)
+            elif action.option_strings and not isinstance(
+                    action, (argparse._HelpAction, argparse._VersionAction)):
+                assert f"| `{', '.join(action.option_strings)}` |" in page, (prefix, action.dest)
+
+    walk("dct-drake", _make_parser())
+    assert "| `--split` | `dev`, `test` | `dev` |" in page  # bench's choices and default
+
+
+def test_the_scenarios_page_lists_every_shipped_scenario_with_its_suites():
+    page = reference.scenarios_page()
+    files = sorted(p for p in (REPO / "scenarios").glob("*.yaml") if "_suite" not in p.stem)
+    rows = _table_rows(page)
+    assert len(rows) == len(files)
+    mixed = next(row for row in rows if row.startswith("| `mixed_disturbance` |"))
+    assert "| mixed | `paper_suite` | 12 |" in mixed
+
+
+def test_the_site_hook_adds_the_generated_pages_and_the_repository_files(tmp_path):
+    pytest.importorskip("mkdocs")
+    import importlib.util
+
+    from mkdocs.config import load_config
+    from mkdocs.structure.files import Files
+
+    spec = importlib.util.spec_from_file_location(
+        "generated_pages", REPO / "docs" / "hooks" / "generated_pages.py")
+    hook = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hook)
+    config = load_config(str(REPO / "mkdocs.yml"), site_dir=str(tmp_path))
+    config = config.plugins.on_config(config)
+    files = config.plugins.on_files(Files([]), config=config)  # every plugin's, as a build
+    by_uri = {f.src_uri: f for f in files}
+    for path, make in reference.PAGES.items():
+        assert by_uri[path].content_string == make()
+    for path in hook.REPOSITORY_FILES:
+        assert Path(by_uri[path].abs_src_path) == REPO / path
+    # Added before mkdocs-jupyter's on_files, so the notebook is rendered as one.
+    assert type(by_uri[hook.NOTEBOOK]).__name__ == "NotebookFile"
+    # Every page of the site's navigation exists, written or generated.
+    nav = re.findall(r":\s+(\S+\.(?:md|ipynb))\s*$", (REPO / "mkdocs.yml").read_text(), re.M)
+    assert nav and all(p in by_uri or (REPO / "docs" / p).is_file() for p in nav), nav
+
+
+def test_the_readme_links_lead_to_files_that_exist():
+    text = (REPO / "README.md").read_text()
+    assert len(text.splitlines()) <= 200
+    links = re.findall(r"\]\(([^)\s]+)\)", text)
+    local = [link for link in links if "://" not in link]
+    assert any(link.startswith("docs/") for link in local)
+    for link in local:
+        assert (REPO / link.split("#")[0]).exists(), link
