@@ -50,6 +50,9 @@ nav:
       - Goal estimation: api/goal-estimation.md
       - Sweep statistics: api/statistics.md
 
+extra_css:
+  - stylesheets/extra.css
+
 hooks:
   - docs/hooks/generated_pages.py
 
@@ -60,6 +63,7 @@ plugins:
       # Executing the notebook runs simulated trials: too slow for every build. It is shown
       # without outputs (the page says so); tests/test_notebook.py executes it.
       execute: false
+      ignore_h1_titles: true  # the nav's title, not the notebook's first heading
   - mkdocstrings:
       handlers:
         python:
