@@ -36,6 +36,7 @@ leaves out: the digests of the scenarios without them stay as they were.
 
 import collections.abc
 import dataclasses as dc
+import hashlib
 import math
 from pathlib import Path
 import typing
@@ -488,6 +489,12 @@ def scenario_to_yaml(scenario: Scenario) -> str:
     return yaml_dump_typed(scenario)
 
 
+def scenario_digest(scenario: Scenario) -> str:
+    """A short digest (16 hex digits) of the scenario's typed YAML dump: equal scenarios have
+    equal digests (the sweep keys its stored trials by it)."""
+    return hashlib.sha256(yaml_dump_typed(scenario).encode()).hexdigest()[:16]
+
+
 def with_plant(scenario: Scenario, mode: str | None) -> Scenario:
     """A copy of ``scenario`` with ``robot.plant = mode`` (``scenario`` itself if mode is None);
     raises ScenarioError for a mode not in ``PLANT_MODES``."""
@@ -809,7 +816,8 @@ def _untagged(item):
 # (a Bound for a number or vector, a Choice for a name, a Rule for a condition across fields);
 # a section that is a component's own dataclass (``dct``, ``perception.noise``, ...) is a
 # Section row of the component's table, which lives beside the component and which it checks
-# itself with. README's "Input ranges" table is printed from these rows (``ranges_markdown``).
+# itself with. The documentation's "Input ranges" page is generated from these rows
+# (``dct_drake.reference``).
 
 MAX_DURATION_S = 600.0
 MIN_CONTROL_TICKS = 10

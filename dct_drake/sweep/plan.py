@@ -1,7 +1,6 @@
 """What a sweep covers: the scenarios, resolved and checked, and the methods by name."""
 
 import dataclasses as dc
-import hashlib
 from pathlib import Path
 
 from dct_drake.suite import SuiteError
@@ -38,10 +37,11 @@ def duration_override(duration_s):
 
 
 def scenario_digest(scenario):
-    """A short digest of a loaded scenario (its typed YAML dump)."""
-    from pydrake.common.yaml import yaml_dump_typed
+    """A short digest of a loaded scenario (``scenario.scenario_digest``: its typed YAML
+    dump): the identity of its stored trials."""
+    from dct_drake.scenario import scenario_digest as digest
 
-    return hashlib.sha256(yaml_dump_typed(scenario).encode()).hexdigest()[:16]
+    return digest(scenario)
 
 
 def resolve_scenarios(entries, *, duration_s=None):

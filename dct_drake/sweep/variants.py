@@ -111,7 +111,7 @@ def drop_neutral(scenario, variant):
     Every step is checked but a new start (``START_FAULTS``: it always changes the scenario,
     and building it is costly); from the first such step on, or one that raises, the steps are
     kept as given (the worker reports a bad step as the trial's error)."""
-    from dct_drake.sweep.plan import scenario_digest
+    from dct_drake.scenario import scenario_digest
 
     kept = []
     variant = as_variant(variant)
