@@ -24,13 +24,13 @@ import sys
 GRID = {
     "dct": ("dct_tracker.feedback_gain", (10.0, 20.0, 40.0)),
     "pbvs": ("baselines.pbvs_gain", (2.0, 4.0, 8.0)),
-    "pbvs-ff": ("baselines.pbvs_gain", (2.0, 4.0, 8.0)),
+    "pbvs-ff": ("baselines.pbvs_ff_gain", (2.0, 4.0, 8.0)),
     "ibvs": ("baselines.ibvs_gain", (5.0, 10.0, 20.0)),
     "predictive": ("baselines.predictive_smoothness", (0.005, 0.02, 0.1)),
     "global-plan": ("baselines.global_plan_servo_gain", (2.0, 4.0, 8.0)),
 }
-"""method -> (the scenario field swept, its values): the shipped default, half and twice it
-(predictive's smoothness a quarter and five times: its cost is quadratic)."""
+"""method -> (the scenario field swept, its values): the default before tuning, half and
+twice it (predictive's smoothness a quarter and five times: its cost is quadratic)."""
 
 DEV_SCENARIOS = (
     "translation_fast_sideways", "translation_zigzag", "rotation_slow_yaw",

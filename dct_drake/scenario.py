@@ -216,18 +216,21 @@ class GoalFilterConfig:
 @dc.dataclass(kw_only=True)
 class BaselineGains:
     """The baselines' tuned parameters, in the scenario so that a sweep can set them
-    (``--override baselines.pbvs_gain=6``) as it sets ``dct_tracker:``'s; each method's
-    module says how its default was chosen."""
+    (``--override baselines.pbvs_gain=6``) as it sets ``dct_tracker:``'s. The defaults were
+    chosen on dev seeds by ``benchmarks/tune_methods.py`` with one rule for every method
+    (``experiments/tuning-dev/``)."""
 
-    pbvs_gain: float = 4.0
-    """lambda (1/s) of ``pbvs`` and ``pbvs-ff``."""
-    ibvs_gain: float = 10.0
+    pbvs_gain: float = 8.0
+    """lambda (1/s) of ``pbvs``."""
+    pbvs_ff_gain: float = 2.0
+    """lambda (1/s) of ``pbvs-ff``."""
+    ibvs_gain: float = 5.0
     """lambda (1/s) of ``ibvs``'s feature-residual law."""
-    predictive_smoothness: float = 0.02
+    predictive_smoothness: float = 0.1
     """``predictive``'s weight on |V_k - V_k-1|^2 against |e_k|^2 (m, rad)."""
     predictive_terminal_weight: float = 5.0
     """``predictive``'s weight of the horizon's last error."""
-    global_plan_servo_gain: float = 4.0
+    global_plan_servo_gain: float = 8.0
     """lambda (1/s) of ``global-plan``'s servo phase."""
     global_plan_replan_hold_s: float = 0.1
     """How long (s) a deviation must hold before ``global-plan`` replans."""
@@ -244,9 +247,10 @@ class DctTrackerConfig:
     feedforward: bool = True
     """Command the control point's own velocity plus ``feedback_gain`` times the remaining
     error; False: the paper's law (the step to the control point in one tick)."""
-    feedback_gain: float = 20.0
+    feedback_gain: float = 10.0
     """Gain (1/s) of the feedback on the control point; a gain above the control rate is
-    clamped to it (the paper's law, the step to the control point in one tick)."""
+    clamped to it (the paper's law, the step to the control point in one tick). Chosen on dev
+    seeds with the baselines' gains (``experiments/tuning-dev/``)."""
     feedforward_max_linear_acceleration: float = 0.0
     """With the feed-forward: its linear part may change by at most this (m/s^2) per second
     (``control_laws.TwistRateLimiter``; the feedback is not limited); 0 (default): no
@@ -1131,6 +1135,8 @@ SCENARIO_RANGES = [
     Bound("dct_tracker.rotation_weight", 0.0, 10.0, "m/rad",
           why="0: the paper's position-only distance in the rule"),
     Bound("baselines.pbvs_gain", 0.0, 100.0, "1/s", lo_open=True,
+          why="above the control rate the law overshoots within a tick"),
+    Bound("baselines.pbvs_ff_gain", 0.0, 100.0, "1/s", lo_open=True,
           why="above the control rate the law overshoots within a tick"),
     Bound("baselines.ibvs_gain", 0.0, 100.0, "1/s", lo_open=True,
           why="above the control rate the law overshoots within a tick"),

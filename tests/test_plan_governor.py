@@ -121,6 +121,10 @@ def test_global_plan_keeps_the_measured_arm_within_the_cap_under_dropouts():
     assert result.safety["ticks"]["tracking_governor"] > 0
 
 
+SERVO_GAIN = 4.0
+"""The servo phase's gain in these tests (1/s)."""
+
+
 class _CountingPlanner(_FixedPlanner):
     def __init__(self, q_goal):
         super().__init__(q_goal)
@@ -144,7 +148,7 @@ def _controller(q_step_rad):
     controller = GlobalPlanController(
         planner=planner, period_s=0.01, max_joint_speed=CAP,
         position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
-        charged_planning_time_s=0.0, plant=plant)
+        charged_planning_time_s=0.0, plant=plant, servo_gain=SERVO_GAIN)
     context = controller.CreateDefaultContext()
     controller.GetInputPort("robot_state").FixValue(context, np.concatenate([q0, np.zeros(7)]))
     controller.GetInputPort("V_WGoal").FixValue(context, np.zeros(6))
@@ -195,9 +199,10 @@ def test_a_finished_plan_hands_over_to_a_servo_that_moves_toward_the_goal():
     v_WE = (J @ v)[3:]
     e = X_WGoal.translation() - X_WE.translation()
     # The measured pose is held fixed, so the servo keeps commanding the pose law's twist:
-    # 4/s times the 11 mm error, toward the goal.
+    # the gain times the 11 mm error, toward the goal.
     assert np.dot(v_WE, e) / (np.linalg.norm(v_WE) * np.linalg.norm(e)) > 0.99
-    np.testing.assert_allclose(np.linalg.norm(v_WE), 4.0 * np.linalg.norm(e), rtol=0.02)
+    np.testing.assert_allclose(np.linalg.norm(v_WE), SERVO_GAIN * np.linalg.norm(e),
+                               rtol=0.02)
     # A NaN goal zeroes the servo's command target (it brakes at the acceleration bound).
     controller.GetInputPort("X_WGoal").FixValue(
         context, RigidTransform(np.full(3, np.nan)))

@@ -43,7 +43,7 @@ constant-velocity expectation by more than ``REPLAN_DISTANCE_M`` (2 cm) or
 break, so one bad frame does not restart the arm. A replan stops the arm where it is
 commanded to be. Once a plan has finished, a servo phase holds the goal, as a planner's
 pipeline hands over to a servo for the last centimetres: the pose law of pbvs
-(``servo_gain`` 4 1/s, plus the goal's estimated twist) on the measured grasp pose, turned into
+(``servo_gain`` 8 1/s, plus the goal's estimated twist) on the measured grasp pose, turned into
 joint velocities by Drake's ``DoDifferentialInverseKinematics`` within the joint-speed box
 (ramped near the position limits), each step bounded by the commander's acceleration bound
 and scaled by ``velocity_scale``. It replans when the goal has been farther than the
@@ -473,7 +473,7 @@ class GlobalPlanController(LeafSystem):
 
     def __init__(self, *, planner, period_s, max_joint_speed, position_limits,
                  charged_planning_time_s=None, plant=None, tracking_model=None,
-                 servo_gain=4.0, replan_hold_s=0.1):
+                 servo_gain=8.0, replan_hold_s=0.1):
         super().__init__()
         self._servo_gain = float(servo_gain)
         self._replan_hold_s = float(replan_hold_s)

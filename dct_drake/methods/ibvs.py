@@ -17,25 +17,13 @@ features move straight toward ``s*`` in the image. The grasp goal ``X_WGoal`` is
 IBVS servos on the keypoints alone (the port is kept for the common method interface).
 Fewer than 4 measured keypoints command no motion.
 
-Parameter, tuned once on the suite's starts and fixed for every trial:
+Parameter, fixed for every trial:
 
-- lambda, ``baselines.ibvs_gain`` (``scenario.BaselineGains``), 10.0 1/s. Swept with
-  ``scripts/ibvs_gain_sweep.py`` on rotation_slow_yaw, translation_fast_sideways and
-  mixed_steps_sine (the scenarios IBVS failed before the symmetry rule), seeds 0 and 1, 8 s
-  trials, marker camera:
-
-  ============  ======  ========  =======
-  gain (1/s)    SR (%)  Dur. (s)  PE (mm)
-  ============  ======  ========  =======
-  4             100     3.98      0.19
-  10            100     2.65      0.33
-  16            100     2.53      0.43
-  ============  ======  ========  =======
-
-  No gain overshot (OS/OC 0 in all 18 trials). Above 10 the joint speed cap sets the
-  approach (0.1 s faster at 16) while the final error, the camera noise passed through the
-  gain, keeps growing; 10 is kept. (The earlier tuning, on ground-truth keypoints from a
-  start a quarter turn away, had also chosen 10.)
+- lambda, ``baselines.ibvs_gain`` (``scenario.BaselineGains``), 5 1/s: of 5, 10 and 20,
+  swept on dev seeds with both detector profiles by ``benchmarks/tune_methods.py``
+  (``experiments/tuning-dev/``), the value its fixed rule picks (highest SR, then fewer
+  controller-caused band exits, then shorter Dur.). An earlier sweep with the marker camera
+  alone (``scripts/ibvs_gain_sweep.py``) had chosen 10.
 """
 
 from pydrake.common.value import Value

@@ -11,12 +11,12 @@ the shared goal estimate's (``dct_drake.systems.goal_estimation``); with the raw
 (``estimator: raw``) an alpha-beta filter of the goal samples
 (``common.connect_goal_velocity``).
 
-Parameters, tuned once on a static and on the mixed-disturbance scenario and fixed for every
-trial:
+Parameters, fixed for every trial:
 
-- lambda, ``baselines.pbvs_gain`` (``scenario.BaselineGains``), 4.0 1/s: the largest of 2,
-  3, 4, 5 and 8 with no overshoot/oscillation event on the mixed scenario (5 and 8 had
-  one); over most of the approach the joint speed cap, not lambda, sets the speed.
+- lambda, ``baselines.pbvs_gain`` 8 1/s and ``baselines.pbvs_ff_gain`` 2 1/s
+  (``scenario.BaselineGains``): of 2, 4 and 8, swept on dev seeds with both detector
+  profiles by ``benchmarks/tune_methods.py`` (``experiments/tuning-dev/``), the value its
+  fixed rule picks (highest SR, then fewer controller-caused band exits, then shorter Dur.).
 - with the raw goal, the alpha-beta gain ``common.RAW_GOAL_VELOCITY_ALPHA = 0.3``: of 0.1,
   0.2 and 0.3, it lagged the 0.5 Hz sine least (mean error in 3.5-5 s of the mixed scenario
   2.0 mm against 6.7 mm with 0.1, at lambda 3). The price: a 3 cm step in the goal kicks the
@@ -32,8 +32,9 @@ from dct_drake.systems.baselines import PbvsController
 
 def _make(inputs, *, feedforward):
     builder = DiagramBuilder()
+    gains = inputs.scenario.baselines
     law = builder.AddNamedSystem("pbvs", PbvsController(
-        gain=inputs.scenario.baselines.pbvs_gain))
+        gain=gains.pbvs_ff_gain if feedforward else gains.pbvs_gain))
     diff_ik = add_diff_ik(builder, inputs)
     builder.ExportInput(law.GetInputPort("X_WGoal"), "X_WGoal")
     builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")

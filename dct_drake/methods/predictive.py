@@ -8,16 +8,15 @@ twists over the horizon under per-component velocity and acceleration bounds, tr
 predicted goal in position and orientation (the residual linearised as
 ``de/dt = V_goal - V``). The first twist goes to the shared differential-IK commander.
 
-Parameters, tuned once and fixed for every trial:
+Parameters, fixed for every trial:
 
 - horizon ``NUM_STEPS = 10`` steps of ``STEP_S = 0.05`` s (0.5 s), terminal weight 5,
-  smoothness weight 0.02 (on |V_k - V_{k-1}|^2, against |e_k|^2 in m and rad; both in the
-  scenario's ``baselines:`` section, ``scenario.BaselineGains``);
+  smoothness weight 0.1 (on |V_k - V_{k-1}|^2, against |e_k|^2 in m and rad; both in the
+  scenario's ``baselines:`` section, ``scenario.BaselineGains``; the smoothness of 0.005,
+  0.02 and 0.1 picked on dev seeds by ``benchmarks/tune_methods.py``,
+  ``experiments/tuning-dev/``);
 - bounds per component: 0.5 m/s, 1.74 rad/s (the Gen3's Cartesian limits), 2 m/s^2,
   6 rad/s^2, the first step's against the previous command over one control period;
-
-Smoothness 0.05 and 0.1 and terminal weight 1 changed the mixed scenario's settling time by
-under 0.01 s.
 
 A solve takes about 0.6 ms (median) on this machine.
 """
