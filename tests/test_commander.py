@@ -285,8 +285,10 @@ def test_legacy_commander_reproduces_its_committed_trial_bit_for_bit():
 
     fixture = json.loads((DATA / "legacy_commander_trial.json").read_text())
     trial = fixture["trial"]
-    scenario = load_scenario(scenarios_dir() / f"{trial['scenario']}.yaml",
-                             overrides=f"duration_s: {trial['duration_s']}")
+    # The fixture's settings: dct's feedback gain before the dev tuning lowered it to 10.
+    scenario = load_scenario(
+        scenarios_dir() / f"{trial['scenario']}.yaml",
+        overrides=f"duration_s: {trial['duration_s']}\ndct_tracker: {{feedback_gain: 20.0}}")
     assert scenario.robot.commander == "legacy"
     result = simulate_trial(with_commander(scenario, "legacy"), trial["method"],
                             plant=trial["plant"], seed=trial["seed"])
