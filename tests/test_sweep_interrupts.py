@@ -30,8 +30,8 @@ def _records(out):
     return sorted(Path(out).glob("trials/*/*/*.json"))
 
 
-def _start(out, cwd):
-    return subprocess.Popen([sys.executable, *BENCH, "--out", str(out)], cwd=cwd,
+def _start(out, cwd, *extra):
+    return subprocess.Popen([sys.executable, *BENCH, "--out", str(out), *extra], cwd=cwd,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
 
@@ -57,7 +57,9 @@ def test_a_second_sweep_on_a_locked_folder_is_refused(tmp_path):
 @pytest.mark.closed_loop
 def test_ctrl_c_keeps_what_finished_and_a_busy_out_is_refused(tmp_path):
     out = tmp_path / "out"
-    first = _start(out, tmp_path)
+    # One worker: the 8 trials take about 25 s, so the second bench's start and the Ctrl-C
+    # land while trials are left, on a fast machine too (with 2 it finished first).
+    first = _start(out, tmp_path, "--workers", "1")
     try:
         assert _wait_for(lambda: len(_records(out)) >= 1, 240), first.stderr.read()
         second = subprocess.run([sys.executable, *BENCH, "--out", str(out)], cwd=tmp_path,
