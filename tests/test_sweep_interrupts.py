@@ -55,24 +55,22 @@ def test_a_second_sweep_on_a_locked_folder_is_refused(tmp_path):
 
 
 @pytest.mark.closed_loop
-def test_ctrl_c_keeps_what_finished_and_a_busy_out_is_refused(tmp_path):
+def test_ctrl_c_keeps_what_finished_and_a_busy_out_is_refused(tmp_path, capsys):
     out = tmp_path / "out"
     lock = out / ".lock"
 
     def locked_by_first():
         return lock.is_file() and lock.read_text().strip() == str(first.pid)
 
-    # The second bench starts as soon as the first holds the folder, and the Ctrl-C comes as
-    # soon as the first trial is stored: no race with how fast the trials run (one worker:
-    # the 8 trials take about 20 s).
+    # The second bench runs in this process (its modules loaded already: it answers in well
+    # under a second) as soon as the first holds the folder, and the Ctrl-C comes as soon as
+    # the first trial is stored, so neither races the trials (one worker: about 20 s).
     first = _start(out, tmp_path, "--workers", "1")
     try:
         assert _wait_for(locked_by_first, 240), first.stderr.read()
-        second = subprocess.run([sys.executable, *BENCH, "--out", str(out)], cwd=tmp_path,
-                                capture_output=True, text=True, timeout=120)
-        assert second.returncode == 2
-        assert "is in use by a running sweep" in second.stderr
-        assert "Traceback" not in second.stderr
+        assert _bench([*BENCH[3:], "--out", str(out)]) == 2
+        refused = capsys.readouterr().err
+        assert "is in use by a running sweep" in refused and "Traceback" not in refused
         assert _wait_for(lambda: len(_records(out)) >= 1, 240), first.stderr.read()
         os.killpg(first.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group.
         _, err = first.communicate(timeout=60)
