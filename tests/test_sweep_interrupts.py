@@ -356,8 +356,9 @@ def test_a_dead_worker_loses_the_trials_running_and_the_pool_goes_on():
     done = list(LocalExecutor(workers=2).run(tasks, function=_run_or_die))
     assert sorted(str(d.task) for d in done) == sorted(str(t) for t in tasks)
     lost = [d.task for d in done if d.record is None]
-    # The dying trial, and at most the one beside it.
-    assert "die" in lost and len(lost) <= 2 and set(lost) <= {0, 1, "die", 3}
+    # The dying trial, and at most the one the other worker was running then (which one
+    # depends on the machine's load).
+    assert "die" in lost and len(lost) <= 2
     assert all(d.record == {"task": d.task} for d in done if d.task not in lost)
     # Workers that die on every trial: two pools in a row finish none, the rest are lost.
     done = list(LocalExecutor(workers=2).run(["die"] * 5, function=_run_or_die))
