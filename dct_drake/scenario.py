@@ -268,6 +268,9 @@ class DctTrackerConfig:
     orientation far from the demonstration's turns the wrist fast at the start."""
     joint_speed_margin: float = 0.9
     """Fraction of the joint speed cap that the time scaling plans for."""
+    eta_hold_ticks: int = 0
+    """A faster eta is taken only once the per-tick choice asked for one this many ticks in a
+    row (a slower one at once); 0 (default): at once, as the choice says."""
     max_lag_m: float = 0.03
     """While the gripper lags its control point by more than this (m; weighted SE(3)
     distance), the time scaling only slows down: the feedback must not cut the corner of a

@@ -481,13 +481,13 @@ def _tracker_parts():
     return plant, frame_E, X_WE, fit_scenario_primitive(load_scenario(DEFAULT_SCENARIO))
 
 
-def _tracker():
+def _tracker(**kwargs):
     from dct_drake.systems.dct import TimeScaledDctTracker
 
     plant, frame_E, _, primitive = _tracker_parts()
     return TimeScaledDctTracker(
         primitive=primitive, period_s=0.01, plant=plant, frame_E=frame_E,
-        etas=eta_grid(0.5, 2.0), limits=TimeScalingLimits(max_joint_speed=1.0))
+        etas=eta_grid(0.5, 2.0), limits=TimeScalingLimits(max_joint_speed=1.0), **kwargs)
 
 
 def _tracker_context(tracker, p_goal):
@@ -515,8 +515,8 @@ def _tracker_outputs(tracker, context):
 
 
 def _tracker_tick(tracker, context):
-    x = tracker.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
-    context.SetDiscreteState(x)
+    context.get_mutable_discrete_state().SetFrom(
+        tracker.EvalUniquePeriodicDiscreteUpdate(context))
     context.SetTime(context.get_time() + 0.01)
 
 
@@ -552,3 +552,47 @@ def test_two_contexts_of_one_tracker_evaluated_alternately_match_each_alone():
     np.testing.assert_array_equal(p[0][0], p[1][0])
     np.testing.assert_allclose(p[0][1:] - p[1][1:], np.tile([0.10, -0.10, 0.0], (ticks - 1, 1)),
                                atol=1e-3)
+
+
+# --- Holding a faster eta back. ---------------------------------------------------------------
+
+
+def test_eta_hold_takes_a_faster_eta_only_after_n_ticks_in_a_row_and_a_slower_at_once():
+    tracker = _tracker(eta_hold_ticks=3)
+    assert tracker._held(10, 8, 0) == (10, 1)
+    assert tracker._held(10, 8, 1) == (10, 2)
+    assert tracker._held(10, 8, 2) == (8, 0)
+    assert tracker._held(10, 12, 2) == (12, 0)  # slower: at once, the count restarts
+    assert tracker._held(10, 10, 2) == (10, 0)
+    assert _tracker()._held(10, 8, 0) == (8, 0)  # no hold: the choice as it is
+    with pytest.raises(ValueError, match="eta_hold_ticks"):
+        _tracker(eta_hold_ticks=-1)
+
+
+def _eta_indices(tracker, p_goal, ticks):
+    context = _tracker_context(tracker, p_goal)
+    indices = []
+    for _ in range(ticks):
+        _tracker_tick(tracker, context)
+        indices.append(int(round(float(np.argmin(np.abs(
+            eta_grid(0.5, 2.0) - tracker.GetOutputPort("control_point").Eval(context)[7]))))))
+    return indices
+
+
+def test_eta_hold_delays_each_speed_up_by_its_ticks_on_a_reach():
+    _, _, X_WE, _ = _tracker_parts()
+    p_goal = X_WE.translation() + [0.10, 0.05, -0.10]
+    free = _eta_indices(_tracker(), p_goal, 40)
+    held = _eta_indices(_tracker(eta_hold_ticks=4), p_goal, 40)
+    # Without the hold eta speeds up (the index falls) over the reach; with it, every fall of
+    # the index comes at least 4 ticks after the previous change, and never sooner than the
+    # free choice's first fall.
+    assert min(free) < free[0]
+    changes = [i for i in range(1, len(held)) if held[i] != held[i - 1]]
+    falls = [i for i in changes if held[i] < held[i - 1]]
+    assert falls, held
+    for i in falls:
+        previous = [j for j in changes if j < i]
+        assert not previous or i - previous[-1] >= 4, (held, i)
+    first_free_fall = next(i for i in range(1, len(free)) if free[i] < free[i - 1])
+    assert falls[0] >= first_free_fall

@@ -149,6 +149,7 @@ def _make_tracker(inputs, *, law="pose"):
             ),
             rotation_weight=config.rotation_weight,
             max_lag_m=config.max_lag_m,
+            eta_hold_ticks=config.eta_hold_ticks,
         ),
     )
     if inputs.estimator == "filtered":

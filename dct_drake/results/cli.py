@@ -77,6 +77,12 @@ def _credit(args):
     return credit_main(args)
 
 
+def _scorecard(args):
+    from dct_drake.results.scorecard import scorecard_main
+
+    return scorecard_main(args)
+
+
 def add_results_commands(commands):
     """Adds ``results`` and its tools to the ``dct-drake`` subparsers ``commands``."""
     from dct_drake.sweep.split import SPLITS
@@ -135,6 +141,15 @@ def add_results_commands(commands):
     credit.add_argument("--ours", default="dct", help="the method credited (default: dct)")
     credit.add_argument("--out", type=Path, default=None, help="also write the table here")
     credit.set_defaults(func=_credit)
+
+    scorecard = tools.add_parser(
+        "scorecard", help="the paper's claims judged on results.csv tables, paired by trial")
+    scorecard.add_argument("--table", action="append", metavar="LABEL=PATH",
+                           help="a Table I results.csv and its label (repeatable)")
+    scorecard.add_argument("--obstacles", action="append", metavar="LABEL=PATH",
+                           help="an obstacle-suite results.csv and its label (repeatable)")
+    scorecard.add_argument("--out", type=Path, default=None, help="also write the table here")
+    scorecard.set_defaults(func=_scorecard)
 
     tables = tools.add_parser("tables", help="the bench tables of a results.csv")
     tables.add_argument("results", type=Path, help="results.csv of a bench run")

@@ -294,6 +294,7 @@ HIGHER_IS_BETTER = {
     "band_exits_controller": False, "band_exits": False, "overshoot_oscillation": False,
     "band_exits_after_disturbance": False, "goal_passes": False, "collision": False,
     "target_lost": False, "target_contact": False, "success": True, "settled": True,
+    "tracking_error_mm": False, "tracking_error_max_mm": False,
 }
 """Which way is better, per metric ``first_on`` knows; any other needs ``higher_is_better``."""
 

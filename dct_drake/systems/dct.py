@@ -121,6 +121,7 @@ class ConstraintPointSelectorSystem(LeafSystem):
             prerequisites_of_calc={
                 self.input_port_ticket(self._trajectory_port.get_index()),
                 self.discrete_state_ticket(self._state_index),
+                self.discrete_state_ticket(self._faster_index),
             },
         )
 
@@ -254,7 +255,10 @@ class TimeScaledDctTracker(LeafSystem):
        ``time_scaling.choose_eta`` the fastest eta of ``etas`` within ``limits``, changed by at
        most ``max_eta_steps`` grid steps per tick (``etas`` of one value: a fixed eta); while
        the measured gripper lags the control point by more than ``max_lag_m`` (weighted SE(3)
-       distance) eta only grows, one step per tick;
+       distance) eta only grows, one step per tick; with ``eta_hold_ticks`` n > 0 a faster
+       eta is taken only once the choice has asked for a faster one n ticks in a row (a
+       slower one at once): a choice that flips with the goal estimate's noise does not flip
+       the command's speed;
     2. the trajectory at that eta and the rule's point k on it (``select_control_point``,
        ``rotation_weight`` m/rad);
     3. ``V_WNext``: the point's velocity, the path's (one rollout sample per tick) plus what
@@ -265,8 +269,8 @@ class TimeScaledDctTracker(LeafSystem):
     """
 
     def __init__(self, *, primitive, period_s, plant, frame_E, etas, limits,
-                 rotation_weight=0.0, max_eta_steps=2, max_lag_m=0.03, kind="rotation_vector",
-                 tol=1e-9):
+                 rotation_weight=0.0, max_eta_steps=2, max_lag_m=0.03, eta_hold_ticks=0,
+                 kind="rotation_vector", tol=1e-9):
         super().__init__()
         self._primitive = primitive
         self._period = float(period_s)
@@ -277,6 +281,9 @@ class TimeScaledDctTracker(LeafSystem):
         self._weight = float(rotation_weight)
         self._max_steps = int(max_eta_steps)
         self._max_lag = float(max_lag_m)
+        if int(eta_hold_ticks) != eta_hold_ticks or eta_hold_ticks < 0:
+            raise ValueError(f"eta_hold_ticks {eta_hold_ticks!r}: must be an integer >= 0")
+        self._hold = int(eta_hold_ticks)
         self._kind = kind
         self._tol = tol
         # Rollout time per tick: one sample of the demonstration's step per control period.
@@ -294,6 +301,8 @@ class TimeScaledDctTracker(LeafSystem):
         self._state_index = self.DeclareDiscreteState(
             np.concatenate([[-1.0], np.zeros(6), [len(self._etas) - 1]])
         )
+        # Ticks in a row the choice asked for a faster eta than the one taken.
+        self._faster_index = self.DeclareDiscreteState(1)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._latch_start)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._commit)
         self.DeclareAbstractOutputPort(
@@ -311,6 +320,7 @@ class TimeScaledDctTracker(LeafSystem):
             prerequisites_of_calc={
                 self.time_ticket(),
                 self.discrete_state_ticket(self._state_index),
+                self.discrete_state_ticket(self._faster_index),
             },
         )
         self._plant_scratch = declare_scratch_plant_context(self, plant)
@@ -365,12 +375,16 @@ class TimeScaledDctTracker(LeafSystem):
         goal_rate = (pose_to_coordinates(X_goal_h, R_ref=R_WStart, kind=self._kind) - goal) / h
 
         i_eta = int(state[7])
+        faster = int(context.get_discrete_state(self._faster_index).get_value()[0])
         progress = 1.0
         # Rollouts and rule points of this tick, by eta: eta often stays where it was.
         paths = {}
         if len(self._etas) > 1 and state[0] >= 0:
-            i_eta, progress = self._choose_eta_index(
+            i_chosen, progress = self._choose_eta_index(
                 context, start, goal, goal_rate, state, i_eta, pose_of, paths)
+            # The first choice is free.
+            i_eta, faster = (self._held(i_eta, i_chosen, faster) if state[0] > 0
+                             else (i_chosen, 0))
         eta = self._etas[i_eta]
         X, V, k = self._path(start, goal, eta, state, paths)
         if state[0] >= 0:
@@ -380,7 +394,17 @@ class TimeScaledDctTracker(LeafSystem):
             progress = self._progress(X, k, state[1:7], lower=0.0)
         q_rate = progress * V[k] * self._rate + self._sensitivity[eta][k] * goal_rate
         V_next = coordinate_rate_to_twist(pose_of, X[k], q_rate)
-        value.set_value((k, X[k].copy(), i_eta, pose_of(X[k]), V_next))
+        value.set_value((k, X[k].copy(), i_eta, pose_of(X[k]), V_next, faster))
+
+    def _held(self, i_eta, i_chosen, faster):
+        """(eta index taken, faster count) for this tick's choice ``i_chosen`` against the
+        previous index ``i_eta`` (``eta_hold_ticks``)."""
+        if i_chosen >= i_eta or self._hold == 0:
+            return i_chosen, 0
+        faster += 1
+        if faster < self._hold:
+            return i_eta, faster
+        return i_chosen, 0
 
     def _progress(self, X, k, previous, *, lower):
         """The share of the path's speed the point made this tick: its move from
@@ -451,8 +475,9 @@ class TimeScaledDctTracker(LeafSystem):
         return int(np.argmin(np.abs(self._etas - eta))), progress
 
     def _commit(self, context, discrete_state):
-        k, x, i_eta, _, _ = self._tick(context)
+        k, x, i_eta, _, _, faster = self._tick(context)
         discrete_state.set_value(self._state_index, np.concatenate([[k], x, [i_eta]]))
+        discrete_state.set_value(self._faster_index, [faster])
 
     def _calc_pose(self, context, output):
         output.set_value(self._tick(context)[3])
