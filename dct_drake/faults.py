@@ -37,7 +37,7 @@ from dct_drake.scenario import PLANT_MODES
 from dct_drake.sweep.executors import EXECUTORS, make_executor
 from dct_drake.sweep.plan import duration_override, resolve_scenarios
 from dct_drake.sweep.runner import run_tasks
-from dct_drake.sweep.cli import report_interrupted, report_store_error
+from dct_drake.sweep.cli import report_interrupted, report_store_error, sigterm_interrupts
 from dct_drake.sweep import breaking
 from dct_drake.sweep.breaking import Axis
 from dct_drake.sweep.split import DEFAULT_SPLIT, add_split_argument, trial_seed
@@ -656,21 +656,23 @@ def faults_main(args):
     split = getattr(args, "split", DEFAULT_SPLIT)
     start = time.perf_counter()
     try:
-        if to_break:
-            summary = run_to_break(
-                scenario, methods, axes, attempts=args.attempts, duration_s=args.duration,
-                plant=args.plant or "kinematic", estimator=args.estimator, split=split,
-                out_dir=args.out, executor=executor)
-        else:
-            tasks = make_tasks(scenario, methods, {axis: known[axis] for axis in axes},
-                               attempts=args.attempts, duration_s=args.duration,
-                               plant=args.plant, estimator=args.estimator, split=split)
-            summary = run_faults(tasks, out_dir=args.out, executor=executor)
+        with sigterm_interrupts():
+            if to_break:
+                summary = run_to_break(
+                    scenario, methods, axes, attempts=args.attempts,
+                    duration_s=args.duration, plant=args.plant or "kinematic",
+                    estimator=args.estimator, split=split, out_dir=args.out,
+                    executor=executor)
+            else:
+                tasks = make_tasks(scenario, methods, {axis: known[axis] for axis in axes},
+                                   attempts=args.attempts, duration_s=args.duration,
+                                   plant=args.plant, estimator=args.estimator, split=split)
+                summary = run_faults(tasks, out_dir=args.out, executor=executor)
     except (BenchError, OutputBusy) as e:  # e.g. a Dask scheduler out of reach, a busy --out
         print(f"dct-drake faults: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return report_interrupted("faults", args.out)
+    except KeyboardInterrupt as interrupt:  # Terminated too.
+        return report_interrupted("faults", args.out, interrupt)
     except StoreError as e:  # E.g. a full disk.
         return report_store_error("faults", args.out, e)
     wall = time.perf_counter() - start

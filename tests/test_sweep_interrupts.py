@@ -1,4 +1,5 @@
-"""A sweep that loses nothing: Ctrl-C keeps what finished and exits 130 without a traceback; a
+"""A sweep that loses nothing: Ctrl-C keeps what finished and exits 130 without a traceback (SIGTERM
+the same, exit 143, its pool workers stopped); a
 second sweep on a busy folder is refused and leaves the first unharmed; a corrupt stored trial
 and the records of a changed scenario file are set aside and run again; a full disk exits 1
 with nothing stored corrupt; after a SIGKILL of the bench or of a pool worker, a resume
@@ -315,6 +316,34 @@ def _pool_workers(pid):
         if parent == pid and b"spawn_main" in command:
             workers.append(int(entry.name))
     return workers
+
+
+def _alive(pid):
+    """Whether process ``pid`` runs (a zombie, exited but not reaped, does not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+@pytest.mark.closed_loop
+def test_sigterm_of_the_bench_keeps_what_finished_stops_its_workers_and_exits_143(tmp_path):
+    out = tmp_path / "out"
+    bench = _start(out, tmp_path)
+    try:
+        assert _wait_for(lambda: len(_records(out)) >= 1, 240), bench.stderr.read()
+        workers = _pool_workers(bench.pid)
+        assert workers
+        os.kill(bench.pid, signal.SIGTERM)  # The bench alone, as `kill PID` does.
+        _, err = bench.communicate(timeout=60)
+    finally:
+        if bench.poll() is None:
+            os.killpg(bench.pid, signal.SIGKILL)
+    assert bench.returncode == 143, err
+    assert "Traceback" not in err and "terminated; the trials finished are stored" in err
+    assert _wait_for(lambda: not any(_alive(w) for w in workers), 20), workers
+    assert 1 <= len(_records(out)) < 8
 
 
 def test_sigkill_of_a_pool_worker_loses_its_trials_only_and_a_resume_completes(

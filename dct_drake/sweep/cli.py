@@ -1,7 +1,9 @@
 """The ``dct-drake bench`` command line (also ``python -m dct_drake.sweep``)."""
 
 import argparse
+import contextlib
 from pathlib import Path
+import signal
 import sys
 
 from dct_drake.estimators import ESTIMATORS
@@ -21,13 +23,38 @@ from dct_drake.validation import check_output_dir
 INTERRUPTED = 130
 """Exit code after Ctrl-C (128 + SIGINT, the shell's convention)."""
 
+TERMINATED = 143
+"""Exit code after SIGTERM (128 + SIGTERM)."""
 
-def report_interrupted(command, out_dir):
-    """Says that ``command``'s sweep was interrupted and what of it is kept in ``out_dir``;
-    returns ``INTERRUPTED``, the exit code."""
-    print(f"dct-drake {command}: interrupted; the trials finished are stored in {out_dir} "
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill PID``, a batch system's stop), taken as Ctrl-C is: the sweep stops its
+    workers and keeps what finished. A script's background job ignores SIGINT, so this is
+    how one stops it."""
+
+
+@contextlib.contextmanager
+def sigterm_interrupts():
+    """Within: SIGTERM raises ``Terminated`` in the main thread (the previous handler back
+    after)."""
+    def terminate(signum, frame):
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def report_interrupted(command, out_dir, interrupt=None):
+    """Says that ``command``'s sweep was interrupted (by ``interrupt``, a KeyboardInterrupt
+    or ``Terminated``) and what of it is kept in ``out_dir``; returns the exit code,
+    ``INTERRUPTED`` or ``TERMINATED``."""
+    how = "terminated" if isinstance(interrupt, Terminated) else "interrupted"
+    print(f"dct-drake {command}: {how}; the trials finished are stored in {out_dir} "
           "(a re-run resumes from them)", file=sys.stderr)
-    return INTERRUPTED
+    return TERMINATED if isinstance(interrupt, Terminated) else INTERRUPTED
 
 
 def report_store_error(command, out_dir, error):
@@ -199,23 +226,24 @@ def bench_main(args):
         except ScenarioError as error:  # A malformed --override.
             raise BenchError(str(error)) from None
         check_variant(scenarios, variant)
-        summary = run_bench(
-            scenarios,
-            methods,
-            attempts=args.attempts,
-            workers=args.workers,
-            out_dir=args.out,
-            duration_s=args.duration,
-            executor=executor,
-            variants=trial_variants(args, variant),
-            reference=reference,
-            split=getattr(args, "split", DEFAULT_SPLIT),
-        )
+        with sigterm_interrupts():
+            summary = run_bench(
+                scenarios,
+                methods,
+                attempts=args.attempts,
+                workers=args.workers,
+                out_dir=args.out,
+                duration_s=args.duration,
+                executor=executor,
+                variants=trial_variants(args, variant),
+                reference=reference,
+                split=getattr(args, "split", DEFAULT_SPLIT),
+            )
     except (SuiteError, OutputBusy) as error:  # BenchError included.
         print(f"dct-drake bench: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return report_interrupted("bench", args.out)
+    except KeyboardInterrupt as interrupt:  # Terminated too.
+        return report_interrupted("bench", args.out, interrupt)
     except StoreError as error:  # E.g. a full disk.
         return report_store_error("bench", args.out, error)
     print(summary.table_md)
