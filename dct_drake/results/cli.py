@@ -77,6 +77,12 @@ def _credit(args):
     return credit_main(args)
 
 
+def _report(args):
+    from dct_drake.results.report import report_main
+
+    return report_main(args)
+
+
 def add_results_commands(commands):
     """Adds ``results`` and its tools to the ``dct-drake`` subparsers ``commands``."""
     from dct_drake.sweep.split import SPLITS
@@ -144,3 +150,12 @@ def add_results_commands(commands):
     tables.add_argument("--split", choices=SPLITS, default=None,
                         help="the rows of this seed split only (default: all, of one split)")
     tables.set_defaults(func=_tables)
+
+    report = tools.add_parser(
+        "report", help="the documentation's results pages from the experiment records")
+    report.add_argument("--experiments", type=Path, default=Path("experiments"),
+                        help="the folder of records, one subfolder each (default: experiments)")
+    report.add_argument("--out", type=Path, default=Path("out/report"),
+                        help="where to write index.md, a page per record and its figures "
+                        "(default: out/report; the site builds the same pages itself)")
+    report.set_defaults(func=_report)
