@@ -29,6 +29,8 @@ nav:
   - Perception: perception.md
   - Rendered perception: rendered-perception.md
   - Safety: safety.md
+  - Moving obstacles: moving-obstacles.md
+  - The fault matrix: fault-matrix.md
   - Metrics: metrics.md
   - Scenarios and input ranges: scenarios.md
   - Sweeps and clusters: sweeps.md

@@ -10,7 +10,7 @@ successful trials. The sweep runs on the bench's engine (``dct_drake.sweep``; ea
 ``<out>/rows.csv`` (one row per trial) and ``<out>/choice.md`` (the summary per value and the
 pick per method).
 
-    python benchmarks/tune_methods.py --out benchmarks/results/tuning_dev [--attempts 2]
+    python benchmarks/tune_methods.py --out out/tuning_dev [--attempts 2]
         [--methods pbvs ibvs ...] [--workers 2] [--split dev]
 
 ``--split test`` is refused: tuning never reads test seeds.

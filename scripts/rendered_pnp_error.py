@@ -102,7 +102,7 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--calibrate", action="store_true",
                         help="also print the analytic sigma_px matching the rendered error")
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/rendered_pnp"))
+    parser.add_argument("--out", type=Path, default=Path("out/rendered_pnp"))
     args = parser.parse_args(argv)
     levels = [float(x) for x in args.levels.split(",")]
     if not 1 <= args.views <= 10000 or not all(0 <= x <= 5 for x in levels):

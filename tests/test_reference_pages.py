@@ -113,6 +113,13 @@ def test_the_site_hook_adds_the_generated_pages_and_the_repository_files(tmp_pat
         assert Path(by_uri[path].abs_src_path) == REPO / path
     # Added before mkdocs-jupyter's on_files, so the notebook is rendered as one.
     assert type(by_uri[hook.NOTEBOOK]).__name__ == "NotebookFile"
+    # A results page per experiment record, listed under Results in the navigation.
+    records = sorted(p.name for p in (REPO / "experiments").iterdir() if p.is_dir())
+    assert all(f"results/{r}.md" in by_uri for r in records)
+    results_nav = next(item["Results"] for item in config["nav"]
+                       if isinstance(item, dict) and "Results" in item)
+    assert [next(iter(entry.values())) for entry in results_nav[1:]] == [
+        f"results/{r}.md" for r in records]
     # Every page of the site's navigation exists, written or generated.
     nav = re.findall(r":\s+(\S+\.(?:md|ipynb))\s*$", (REPO / "mkdocs.yml").read_text(), re.M)
     assert nav and all(p in by_uri or (REPO / "docs" / p).is_file() for p in nav), nav

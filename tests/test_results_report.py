@@ -1,11 +1,15 @@
 """``dct-drake results report``: the results pages of a small hand-made experiments folder, its
 tables computed from the rows, and the errors of malformed records, each naming the file."""
 
+from pathlib import Path
+
 import pytest
 
 from dct_drake.cli import main
-from dct_drake.results.report import RecordError, report_files
+from dct_drake.results.report import RecordError, read_records, report_files
 from dct_drake.sweep.store import write_results_csv
+
+REPO = Path(__file__).resolve().parents[1]
 
 README = """# Two methods on two scenarios
 
@@ -107,3 +111,11 @@ def test_a_malformed_record_is_an_error_naming_its_file(tmp_path, capsys, break_
     assert main(["results", "report", "--experiments", str(root),
                  "--out", str(tmp_path / "out")]) == 2
     assert names in capsys.readouterr().err
+
+
+def test_every_committed_record_states_its_six_parts():
+    records = read_records(REPO / "experiments")
+    assert len(records) >= 20
+    assert all(r.split in ("dev", "test", "none") for r in records)
+    assert [r.id for r in records if r.id.startswith("table1-") and r.split == "dev"] and all(
+        r.out_of_date for r in records if r.id.startswith("table1-") and r.split == "dev")
