@@ -63,7 +63,8 @@ plugins:
   - mkdocs-jupyter:
       include: ["*.ipynb"]
       # Executing the notebook runs simulated trials: too slow for every build. It is shown
-      # without outputs (the page says so); tests/test_notebook.py executes it.
+      # with the outputs committed with it (the page says so); tests/test_notebook.py
+      # executes it.
       execute: false
       ignore_h1_titles: true  # the nav's title, not the notebook's first heading
   - mkdocstrings:

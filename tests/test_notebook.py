@@ -1,4 +1,5 @@
-"""The tutorial notebook runs headless, top to bottom, in its short mode."""
+"""The tutorial notebook runs headless, top to bottom, in its short mode; the committed copy
+keeps the outputs of a full run, small and without machine paths."""
 
 from pathlib import Path
 import re
@@ -23,13 +24,24 @@ def _text(outputs):
     return "".join(parts)
 
 
-def test_saved_without_outputs():
+MACHINE_PATH = re.compile(r"(?<![\w.])/(?:home|work|tmp|root|Users|mnt|opt|var)/")
+
+
+def test_saved_with_small_outputs_and_no_machine_path():
+    # The site renders the committed outputs (mkdocs.yml: execute: false), so they are those
+    # of one full run: `jupyter nbconvert --to notebook --execute --inplace` in notebooks/.
     nb = nbformat.read(NOTEBOOK, as_version=4)
     nbformat.validate(nb)
     code_cells = [cell for cell in nb.cells if cell.cell_type == "code"]
-    assert code_cells
+    images = [o for cell in code_cells for o in cell.outputs if "image/png" in o.get("data", {})]
+    assert len(images) == 4
+    assert not [o for cell in code_cells for o in cell.outputs if o.output_type == "error"]
+    assert NOTEBOOK.stat().st_size < 1_000_000
     for cell in code_cells:
-        assert cell.outputs == [] and cell.execution_count is None, cell.source[:80]
+        for output in cell.outputs:
+            image = output.get("data", {}).get("image/png", "")
+            assert len(image) < 300_000, cell.source[:80]
+        assert not MACHINE_PATH.search(_text(cell.outputs)), cell.source[:80]
 
 
 def test_notebook_executes_in_short_mode(tmp_path, monkeypatch):

@@ -10,7 +10,7 @@ pages in the nav under Results; ``on_page_markdown`` puts the table of records i
 ``results.md`` where it says ``RECORDS_MARKER``. The records' tables are cached under
 ``.cache/results-report/`` (keyed by the record's files and the code), so only a changed
 record's tables are computed again. ``on_page_content`` puts a note on the
-notebook's page: the site shows it without outputs, since executing it runs trials.
+notebook's page: the site shows its committed outputs, since executing it runs trials.
 """
 
 from pathlib import Path
@@ -32,12 +32,14 @@ REPORT_CACHE = REPO / ".cache" / "results-report"
 
 NOTEBOOK = "notebooks/dct_tracking.ipynb"
 NOTEBOOK_NOTE = (
-    '<div class="admonition note"><p class="admonition-title">Shown without outputs</p>'
-    "<p>The site renders this notebook without executing it (executing it runs simulated "
-    "trials, too slow for every documentation build), and the repository keeps it without "
-    "outputs, which would go stale. To see its plots, run it: <code>pip install -e "
-    "\".[test]\" notebook &amp;&amp; jupyter notebook notebooks/dct_tracking.ipynb</code> "
-    "(<code>DCT_NOTEBOOK_SHORT=1</code> shortens the trial to 2 s).</p></div>"
+    '<div class="admonition note"><p class="admonition-title">Outputs of one run</p>'
+    "<p>The site shows the outputs committed with the notebook, from one full run (executing "
+    "it runs simulated trials, too slow for every documentation build; the timings are that "
+    "machine's). To run it yourself: <code>pip install -e \".[test]\" notebook &amp;&amp; "
+    "jupyter notebook notebooks/dct_tracking.ipynb</code> (<code>DCT_NOTEBOOK_SHORT=1</code> "
+    "shortens the trial to 2 s); to refresh the committed outputs, <code>jupyter nbconvert "
+    "--to notebook --execute --inplace dct_tracking.ipynb</code> in <code>notebooks/</code>.</p>"
+    "</div>"
 )
 
 
