@@ -29,6 +29,8 @@ nav:
   - Perception: perception.md
   - Rendered perception: rendered-perception.md
   - Safety: safety.md
+  - Moving obstacles: moving-obstacles.md
+  - The fault matrix: fault-matrix.md
   - Metrics: metrics.md
   - Scenarios and input ranges: scenarios.md
   - Sweeps and clusters: sweeps.md
@@ -61,7 +63,8 @@ plugins:
   - mkdocs-jupyter:
       include: ["*.ipynb"]
       # Executing the notebook runs simulated trials: too slow for every build. It is shown
-      # without outputs (the page says so); tests/test_notebook.py executes it.
+      # with the outputs committed with it (the page says so); tests/test_notebook.py
+      # executes it.
       execute: false
       ignore_h1_titles: true  # the nav's title, not the notebook's first heading
   - mkdocstrings:
