@@ -583,8 +583,9 @@ def add_faults_arguments(parser):
         help="the Dask scheduler of --executor dask")
     parser.add_argument(
         "--plant", choices=PLANT_MODES, default=None,
-        help="arm model of every trial, overriding the scenario's robot.plant (default: the "
-             "scenario's; the shipped one is dynamic)")
+        help="arm model of every trial, overriding the scenario's robot.plant (default: "
+             "kinematic, the fast one; dynamic: the PD-tracked arm, whose measured joint "
+             "speeds the cap check then reads)")
     parser.add_argument(
         "--estimator", choices=ESTIMATORS, default=None,
         help="the goal estimate every method reads (default: each method's own)")
@@ -666,7 +667,8 @@ def faults_main(args):
             else:
                 tasks = make_tasks(scenario, methods, {axis: known[axis] for axis in axes},
                                    attempts=args.attempts, duration_s=args.duration,
-                                   plant=args.plant, estimator=args.estimator, split=split)
+                                   plant=args.plant or "kinematic",
+                                   estimator=args.estimator, split=split)
                 summary = run_faults(tasks, out_dir=args.out, executor=executor)
     except (BenchError, OutputBusy) as e:  # e.g. a Dask scheduler out of reach, a busy --out
         print(f"dct-drake faults: {e}", file=sys.stderr)

@@ -216,17 +216,21 @@ def test_a_cell_through_the_engine_is_the_trial_run_alone(tmp_path):
     assert _without_times(faults.run_fault_task(task)) == alone
 
 
-def test_plant_flag_runs_the_matrix_on_the_kinematic_arm(tmp_path, capsys):
+@pytest.mark.parametrize("flag, plant", [((), "kinematic"), (("--plant", "dynamic"), "dynamic")])
+def test_the_matrix_runs_on_the_kinematic_arm_unless_plant_says_otherwise(tmp_path, capsys,
+                                                                          flag, plant):
     code = main([
         "faults", "--methods", "pbvs", "--quick", "--duration", "1.0", "--workers", "0",
-        "--plant", "kinematic", "--out", str(tmp_path),
+        *flag, "--out", str(tmp_path),
     ])
     assert code == 0, capsys.readouterr().out
     with open(tmp_path / "faults.csv") as f:
         rows = list(csv.DictReader(f))
-    assert rows and {row["plant"] for row in rows} == {"kinematic"}
+    assert rows and {row["plant"] for row in rows} == {plant}
     assert all(row["error"] == "" for row in rows)
-    # The scenario's own arm when the flag is left out.
+
+
+def test_a_fault_task_without_a_plant_runs_the_scenarios_own_arm():
     task = faults.make_tasks(scenarios_dir() / "mixed_disturbance.yaml", ["pbvs"],
                              {"dropout_rate": (0.5,)}, duration_s=0.5)[0]
     assert task.plant is None
