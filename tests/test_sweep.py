@@ -450,6 +450,62 @@ def test_dask_cluster_gives_the_local_pools_records_and_resumes(tmp_path):
         by_local[("mixed_disturbance", "pbvs", 0)])
 
 
+def _dask_cluster_of_processes(folder, workers):
+    """``(scheduler, worker)`` processes as a cluster is started by hand (``dask scheduler``,
+    then ``dask worker`` with ``workers`` one-thread processes), on free ports; returns them
+    with the scheduler's address once every worker has joined."""
+    import subprocess
+    import sys
+    import time
+
+    dask = Path(sys.executable).parent / "dask"
+    scheduler_file = folder / "scheduler.json"
+    scheduler = subprocess.Popen(
+        [str(dask), "scheduler", "--port", "0", "--no-dashboard",
+         "--scheduler-file", str(scheduler_file)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=folder)
+    worker = subprocess.Popen(
+        [str(dask), "worker", "--scheduler-file", str(scheduler_file), "--nworkers",
+         str(workers), "--nthreads", "1", "--no-dashboard"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=folder)
+    from distributed import Client
+
+    deadline = time.monotonic() + 120
+    while not scheduler_file.is_file():
+        assert time.monotonic() < deadline, "the scheduler wrote no scheduler file"
+        time.sleep(0.2)
+    address = json.loads(scheduler_file.read_text())["address"]
+    with Client(address, timeout=60) as client:
+        client.wait_for_workers(workers, timeout=120)
+    return scheduler, worker, address
+
+
+@pytest.mark.closed_loop
+def test_a_cluster_of_separate_processes_runs_the_sweep_as_the_local_pool(tmp_path):
+    """A scheduler and two workers started as separate processes (as on a real cluster):
+    the trials' records equal those run in this process, bit for bit."""
+    pytest.importorskip("distributed")
+    scenarios = sweep.resolve_scenarios([(SCENARIOS / "mixed_disturbance.yaml", "mixed")],
+                                        duration_s=0.4)
+    methods = ["dct", "pbvs"]
+    here = sweep.run_bench(scenarios, methods, attempts=1, workers=0,
+                           out_dir=tmp_path / "here", duration_s=0.4)
+    scheduler, worker, address = _dask_cluster_of_processes(tmp_path, 2)
+    try:
+        remote = sweep.run_bench(scenarios, methods, attempts=1, out_dir=tmp_path / "remote",
+                                 duration_s=0.4, executor=sweep.DaskExecutor(address=address))
+    finally:
+        for process in (worker, scheduler):
+            process.terminate()
+        for process in (worker, scheduler):
+            process.wait(timeout=60)
+    assert (here.ran, remote.ran, remote.errors, remote.not_run) == (2, 2, 0, 0)
+    by_here, by_remote = _stored(tmp_path / "here"), _stored(tmp_path / "remote")
+    assert set(by_here) == set(by_remote) == {("mixed_disturbance", m, 0) for m in methods}
+    for key in by_here:
+        assert _comparable(by_remote[key]) == _comparable(by_here[key]), key
+
+
 def test_a_variant_reaches_the_trial_and_keys_the_records(tmp_path, monkeypatch):
     from dct_drake import trial
 
