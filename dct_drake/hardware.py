@@ -91,20 +91,23 @@ def driver_controller(inbox, *, anchor=True):
     ``JointSetpoint`` that integrates them as the joint interpolator every method ends in
     does (with ``anchor``, moved toward the commands' own setpoints by up to
     ``ANCHOR_FRACTION`` of a tick at the speed cap), so the arm gets ``[q_d, v_d]`` as from
-    an in-process controller. Outputs ``desired_state``, ``commanded_velocity`` (the applied
-    command), ``command_status`` and ``command_counts``.
+    an in-process controller. The receiver takes the commands at each tick and arm sample,
+    or half a sample later (``lcm_bridge.status_timing``). Outputs ``desired_state``,
+    ``commanded_velocity`` (the applied command), ``command_status`` and ``command_counts``.
     """
     from pydrake.systems.framework import DiagramBuilder
 
-    from dct_drake.systems.lcm_bridge import CommandReceiver, JointSetpoint
+    from dct_drake.systems.lcm_bridge import CommandReceiver, JointSetpoint, status_timing
 
     def factory(inputs):
         scenario, plant = inputs.scenario, inputs.plant
         nq = plant.num_positions(inputs.model_instance)
+        command_offset_s = status_timing(scenario.robot.plant, plant)[1]
         builder = DiagramBuilder()
         receiver = builder.AddNamedSystem("command_receiver", CommandReceiver(
             inbox=inbox, nq=nq, max_joint_speed=scenario.robot.max_joint_speed,
-            period_s=1.0 / scenario.control_rate_hz, sample_period_s=plant.time_step()))
+            period_s=1.0 / scenario.control_rate_hz, sample_period_s=plant.time_step(),
+            offset_s=command_offset_s))
         period = 1.0 / scenario.control_rate_hz
         setpoint = builder.AddNamedSystem("joint_setpoint", JointSetpoint(
             initial_q=scenario.robot.initial_q, time_step=plant.time_step(),
@@ -140,7 +143,7 @@ def run_driver(scenario, *, url, seed=None, lockstep=False,
     from pydrake.systems.lcm import LcmInterfaceSystem
 
     from dct_drake.lcm_boundary import MessageInbox
-    from dct_drake.systems.lcm_bridge import StationSender
+    from dct_drake.systems.lcm_bridge import PUBLISH_DELAY_S, StationSender, status_timing
     from dct_drake.trial import simulate_trial
 
     lcm = DrakeLcm(url)
@@ -152,9 +155,11 @@ def run_driver(scenario, *, url, seed=None, lockstep=False,
     summary = {"url": url, "lockstep": lockstep, "lockstep_timeouts": 0}
 
     def extend(builder, station, controller):
+        latch_status = status_timing(station.work_cell.mode, station.plant)[0]
+        summary["status_delay_s"] = PUBLISH_DELAY_S if latch_status else 0.0
         builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-        sender = builder.AddNamedSystem("station_sender",
-                                        StationSender(lcm=lcm, nq=nq, period_s=period))
+        sender = builder.AddNamedSystem("station_sender", StationSender(
+            lcm=lcm, nq=nq, period_s=period, latch_status=latch_status))
         builder.Connect(station.outputs["arm.state"], sender.GetInputPort("robot_state"))
         builder.Connect(station.outputs["goal.detection"], sender.GetInputPort("detection"))
         senders.append(sender)
@@ -162,7 +167,9 @@ def run_driver(scenario, *, url, seed=None, lockstep=False,
     def advance(simulator, tracking, duration_s):
         sender = senders[0]
         root = simulator.get_mutable_context()
-        simulator.Initialize()  # publishes the status of t = 0
+        simulator.Initialize()
+        status_delay_s = summary["status_delay_s"]
+        simulator.AdvanceTo(status_delay_s)  # the status of t = 0 is out
         waited = 0.0
         while not inbox.wait_for(COMMAND_CHANNEL, _valid_command(0, nq),
                                  timeout_s=STATUS_REPEAT_S):
@@ -175,14 +182,14 @@ def run_driver(scenario, *, url, seed=None, lockstep=False,
             f"{'in lockstep' if lockstep else 'in real time'}", flush=True)
         ticks = int(round(duration_s / period))
         if lockstep:
-            # Tick k - 1's command is in (the first one already): advance through tick k - 1's
-            # updates, publish tick k's status, then wait for its answer.
-            for k in range(1, ticks + 1):
-                if k > 1 and not inbox.wait_for(
-                        COMMAND_CHANNEL, _valid_command(to_utime((k - 1) * period), nq),
-                        timeout_s=lockstep_timeout_s):
+            # Tick k - 1's command is in (the first one already): advance until tick k's
+            # status is out, then wait for its answer, which the command receiver takes at
+            # the tick's updates (or half an arm sample after them).
+            for k in range(1, ticks):
+                simulator.AdvanceTo(k * period + status_delay_s)
+                if not inbox.wait_for(COMMAND_CHANNEL, _valid_command(to_utime(k * period), nq),
+                                      timeout_s=lockstep_timeout_s):
                     summary["lockstep_timeouts"] += 1
-                simulator.AdvanceTo(min(k * period, duration_s))
         else:
             simulator.set_target_realtime_rate(1.0)
         simulator.AdvanceTo(duration_s)

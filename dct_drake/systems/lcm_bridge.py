@@ -12,13 +12,25 @@ the new command from its first sample after t_k. The boundary keeps those timing
 a lockstep run is the in-process trial:
 
 - the driver publishes at t_k, before the tick's updates, the detection its estimator
-  accepts at t_k (if new), then the arm status of t_k;
+  accepts at t_k (if new), then the arm status that a discrete-update controller reads at
+  t_k in process;
 - the controller takes the status ``PUBLISH_DELAY_S`` before its tick, the detection in an
   unrestricted update at the tick itself (as the station's estimator updates), and
   publishes its command ``PUBLISH_DELAY_S`` after the tick, tagged with the status's
   ``utime``;
-- the driver takes the command in an unrestricted update at t_k and latches it for the arm
-  in a discrete one, so the interpolator's samples after t_k see it, and one at t_k not.
+- the driver takes the command in an unrestricted update and latches it for the arm in a
+  discrete one, so that the arm's samples after t_k see it, and one at t_k not.
+
+Which arm state a discrete update reads at t_k depends on the arm (``status_timing``).
+The kinematic arm is a discrete system: the state of t_k, before the tick's updates, so
+the status goes out at the tick and the command is taken at the tick itself (an arm sample
+a rounding error after the tick, as k (1/300) s is for a third of the ticks, sees the new
+command in process too). Drake's discrete ``MultibodyPlant`` (the dynamic arm) with sampled
+output ports advances its state in the unrestricted updates, so a discrete-update
+controller reads the state one plant step on: the status is latched in a discrete update
+at the tick and published ``PUBLISH_DELAY_S`` later, and the command taken half an arm
+sample after the tick (the plant's samples lie on the ticks: the next one is a whole step
+after).
 """
 
 import numpy as np
@@ -63,6 +75,16 @@ over the cap, malformed, late), ignored (not newer), messages on unknown channel
 trips."""
 
 
+def status_timing(mode, plant):
+    """``(latch_status, command_offset_s)`` for the driver's ``StationSender`` and
+    ``CommandReceiver``: whether the arm (``robot.plant`` ``mode``, the work cell's
+    ``plant``) advances in the tick's unrestricted updates (Drake's discrete
+    ``MultibodyPlant`` with sampled output ports), and then the receiver's offset, half an
+    arm sample (s)."""
+    latch = mode == "dynamic" and plant.has_sampled_output_ports()
+    return latch, 0.5 * plant.time_step() if latch else 0.0
+
+
 def controller_poll_schedule(period_s):
     """(poll period, offset) (s) of the controller's status receiver: ``POLLS_PER_TICK``
     polls per control period, the last ``PUBLISH_DELAY_S`` before each tick, none between a
@@ -95,33 +117,44 @@ class StationSender(LeafSystem):
         - detection
         output_ports: []
 
-    Every ``period_s`` (s), at the tick: on ``DETECTION_CHANNEL`` the ``detection``
+    Every ``period_s`` (s), at the tick, on ``DETECTION_CHANNEL`` the ``detection``
     (``systems.perception.AcceptedFrame``, or None) when it is not the one of the previous
-    tick (latched then), then on ``STATUS_CHANNEL`` ``robot_state`` ([q, v], rad, rad/s) with
-    the tick as ``utime``. A forced publish does the same (the driver repeats its first
-    publish until a controller answers).
+    tick, then on ``STATUS_CHANNEL`` ``robot_state`` ([q, v], rad, rad/s) with the tick as
+    ``utime``. With ``latch_status`` the status is instead latched in a discrete update at
+    the tick (after the tick's unrestricted updates: what a discrete-update controller reads
+    at the tick) and published ``PUBLISH_DELAY_S`` later. A forced publish sends the status
+    again (the driver repeats its first one until a controller answers).
     """
 
-    def __init__(self, *, lcm, nq, period_s):
+    def __init__(self, *, lcm, nq, period_s, latch_status=False):
         super().__init__()
         self._lcm = lcm
         self._nq = nq
+        self._latch_status = bool(latch_status)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
         self._detection_port = self.DeclareAbstractInputPort("detection", Value[object](None))
         # The frame id of the detection at the previous tick (-1: none).
         self._frame_index = self.DeclareDiscreteState(np.array([-1.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._latch_frame)
-        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._publish)
-        self.DeclareForcedPublishEvent(self._publish)
+        # With latch_status: [t_k (s; -1 before the first tick), q, v] latched at the tick.
+        self._status_index = self.DeclareDiscreteState(np.concatenate([[-1.0],
+                                                                       np.zeros(2 * nq)]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._latch)
+        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._publish_detection)
+        self.DeclarePeriodicPublishEvent(
+            period_s, PUBLISH_DELAY_S if latch_status else 0.0, self._publish_status)
+        self.DeclareForcedPublishEvent(self._publish_status)
 
     def _frame_id(self, context):
         detection = self._detection_port.Eval(context)
         return -1 if detection is None else int(detection.frame_id)
 
-    def _latch_frame(self, context, state):
+    def _latch(self, context, state):
         state.get_mutable_vector(self._frame_index).SetAtIndex(0, float(self._frame_id(context)))
+        if self._latch_status:
+            state.get_mutable_vector(self._status_index).SetFromVector(np.concatenate(
+                [[context.get_time()], self._state_port.Eval(context)]))
 
-    def _publish(self, context):
+    def _publish_detection(self, context):
         frame_id = self._frame_id(context)
         previous = context.get_discrete_state(self._frame_index).GetAtIndex(0)
         if frame_id >= 0 and frame_id != previous:
@@ -130,9 +163,17 @@ class StationSender(LeafSystem):
                 utime=to_utime(frame.t_capture_s), frame_id=frame.frame_id,
                 p_WT=frame.X_WT.translation(), R_WT=frame.X_WT.rotation().matrix(),
                 p_WK=frame.p_WK)))
-        x = self._state_port.Eval(context)
+
+    def _publish_status(self, context):
+        if self._latch_status:
+            status = context.get_discrete_state(self._status_index).get_value()
+            t, x = status[0], status[1:]
+            if t < 0:
+                return
+        else:
+            t, x = context.get_time(), self._state_port.Eval(context)
         self._lcm.Publish(STATUS_CHANNEL, encode_status(ArmStatus(
-            utime=to_utime(context.get_time()), q=x[: self._nq], v=x[self._nq:])))
+            utime=to_utime(t), q=x[: self._nq], v=x[self._nq:])))
 
 
 class CommandReceiver(LeafSystem):
@@ -147,19 +188,21 @@ class CommandReceiver(LeafSystem):
         - command_status
         - command_counts
 
-    At every tick (``period_s``, s) and every arm sample (``sample_period_s``, s) it takes
-    the ``COMMAND_CHANNEL`` messages from ``inbox`` and offers them to its ``CommandGate``
-    (``nq`` joints, ``max_joint_speed`` rad/s, watchdog ``timeout_s`` s) in an unrestricted
-    update, then latches the gate's velocity in a discrete one: ``commanded_velocity``
-    (rad/s), the latest accepted command's, or zero once none was accepted for
-    ``timeout_s``; an arm sample at the same time still reads the previous one.
+    At every tick (``period_s``, s) and every arm sample (``sample_period_s``, s), both
+    ``offset_s`` later (0, or half an arm sample when the status is published after the
+    tick), it takes the ``COMMAND_CHANNEL`` messages from ``inbox`` and offers them to its
+    ``CommandGate`` (``nq`` joints, ``max_joint_speed`` rad/s, watchdog ``timeout_s`` s) in
+    an unrestricted update, then latches the gate's velocity in a discrete one:
+    ``commanded_velocity`` (rad/s), the latest accepted command's, or zero once none was
+    accepted for ``timeout_s``; an arm sample at the same time still reads the previous
+    one.
     ``command`` is ``[commanded_velocity, q of the latest accepted command (rad, NaN before
     one), accepted commands]`` for the ``JointSetpoint``. ``command_status`` is
     ``COMMAND_STATUS``; ``command_counts`` is ``{MessageReason name: messages}``.
     """
 
     def __init__(self, *, inbox, nq, max_joint_speed, period_s, sample_period_s,
-                 timeout_s=WATCHDOG_S):
+                 timeout_s=WATCHDOG_S, offset_s=0.0):
         super().__init__()
         self._inbox = inbox
         self._make_gate = lambda: CommandGate(nq=nq, max_joint_speed=max_joint_speed,
@@ -170,9 +213,12 @@ class CommandReceiver(LeafSystem):
         self._command_index = self.DeclareDiscreteState(np.concatenate(
             [np.zeros(nq), np.full(nq, np.nan), [0.0]]))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._reset)
+        if not 0.0 <= offset_s < sample_period_s:
+            raise ValueError(f"CommandReceiver: offset_s ({offset_s:g} s) must be in "
+                             f"[0, sample_period_s = {sample_period_s:g} s)")
         for period in dict.fromkeys((period_s, sample_period_s)):
-            self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
-            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._latch)
+            self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset_s, self._update)
+            self.DeclarePeriodicDiscreteUpdateEvent(period, offset_s, self._latch)
         ticket = {self.abstract_state_ticket(self._gate_index)}
         self.DeclareVectorOutputPort(
             "commanded_velocity", nq, self._calc_velocity,
