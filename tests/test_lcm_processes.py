@@ -76,23 +76,24 @@ def _kill(processes):
             process.wait(timeout=10)
 
 
-def test_lockstep_equals_the_in_process_trial(tmp_path):
-    """Lockstep over udpm reproduces ``dct-drake run`` (kinematic plant, 2.5 s)."""
+def _lockstep_run(tmp_path, scenario_path, *, plant, seed, method, duration_s=None):
+    """``dct-drake driver`` and ``control`` in lockstep over udpm beside the in-process trial
+    of the same scenario, method, seed and plant; returns (the driver's folder, the
+    in-process ``TrialResult``)."""
     from dct_drake.scenario import load_scenario
     from dct_drake.trial import simulate_trial
 
-    scenario_path = _scenario(tmp_path, 2.5)
     url, out = _url(), tmp_path / "driver"
     logs = [open(tmp_path / f"{name}.log", "w") for name in ("driver", "control")]
-    common = ["--lcm", url, "--plant", "kinematic", "--lockstep", "--startup-timeout", "120"]
+    common = ["--lcm", url, "--plant", plant, "--lockstep", "--startup-timeout", "120"]
     processes = []
     try:
-        processes.append(_spawn(["driver", scenario_path, *common, "--seed", "3", "--no-plots",
+        processes.append(_spawn(["driver", scenario_path, *common, "--seed", seed, "--no-plots",
                                  "--out", out], logs[0]))
-        processes.append(_spawn(["control", scenario_path, *common, "--method", "dct"],
+        processes.append(_spawn(["control", scenario_path, *common, "--method", method],
                                 logs[1]))
-        reference = simulate_trial(load_scenario(scenario_path), "dct", seed=3,
-                                   plant="kinematic")
+        reference = simulate_trial(load_scenario(scenario_path), method, seed=seed,
+                                   plant=plant)
         codes = _finish(processes, 400)
     finally:
         _kill(processes)
@@ -100,6 +101,12 @@ def test_lockstep_equals_the_in_process_trial(tmp_path):
             log.close()
     assert codes == [0, 0], (tmp_path / "driver.log").read_text()[-2000:] + (
         tmp_path / "control.log").read_text()[-2000:]
+    return out, reference
+
+
+def _assert_lockstep_equal(out, reference):
+    """The issue's tolerances (success equal, PE within 0.01 mm, Dur within a tick), and
+    every signal the driver logs equal to the bit."""
     metrics = json.loads((out / "metrics.json").read_text())
     m = reference.metrics
     assert metrics["success"] == m.success
@@ -107,10 +114,25 @@ def test_lockstep_equals_the_in_process_trial(tmp_path):
     assert metrics["settled"] == m.settled
     if m.settled:
         assert abs(metrics["duration_s"] - m.duration_s) <= PERIOD
+    assert metrics["position_error_mm"] == m.position_error_mm
     log = np.load(out / "log.npz")
-    np.testing.assert_allclose(log["robot_state"], reference.series["robot_state"], atol=1e-9)
+    for name, series in reference.series.items():
+        if name in log.files:
+            np.testing.assert_array_equal(log[name], series, err_msg=name)
     boundary = json.loads((out / "lcm.json").read_text())
     assert boundary["lockstep_timeouts"] == 0 and boundary["watchdog_trips"] == 0
+
+
+@pytest.mark.parametrize("plant", ["kinematic", "dynamic"])
+def test_lockstep_equals_the_in_process_trial(tmp_path, plant):
+    """Lockstep over udpm reproduces ``dct-drake run`` (2.5 s of the default scenario, seed
+    3): the dynamic arm's status is the state after the plant's step at the tick
+    (``lcm_bridge.status_timing``; before, the error differed by 0.008 mm)."""
+    out, reference = _lockstep_run(tmp_path, _scenario(tmp_path, 2.5), plant=plant, seed=3,
+                                   method="dct")
+    _assert_lockstep_equal(out, reference)
+    expected_delay = {"kinematic": 0.0, "dynamic": 1e-4}[plant]
+    assert json.loads((out / "lcm.json").read_text())["status_delay_s"] == expected_delay
 
 
 def _send(lcm, command_utime, v, *, nq=7):
