@@ -28,6 +28,7 @@ from dct_drake.lcm_boundary import (
     COMMAND_CHANNEL,
     DETECTION_CHANNEL,
     LCM_SELF_TEST,
+    OBSTACLE_CHANNEL,
     STATUS_CHANNEL,
     MessageError,
     decode_command,
@@ -146,10 +147,15 @@ def run_driver(scenario, *, url, seed=None, lockstep=False,
     from dct_drake.systems.lcm_bridge import PUBLISH_DELAY_S, StationSender, status_timing
     from dct_drake.trial import simulate_trial
 
+    from dct_drake.obstacles import moving_obstacle_motions
+
     lcm = DrakeLcm(url)
     inbox = MessageInbox(lcm, channels=[COMMAND_CHANNEL],
-                         ignore=[STATUS_CHANNEL, DETECTION_CHANNEL, LCM_SELF_TEST])
+                         ignore=[STATUS_CHANNEL, DETECTION_CHANNEL, OBSTACLE_CHANNEL,
+                                 LCM_SELF_TEST])
     period = 1.0 / scenario.control_rate_hz
+    obstacle_motions = [motion for _, motion in moving_obstacle_motions(
+        scenario.obstacles, scenario.seed if seed is None else seed)]
     nq = len(scenario.robot.initial_q)
     senders = []
     summary = {"url": url, "lockstep": lockstep, "lockstep_timeouts": 0}
@@ -159,7 +165,8 @@ def run_driver(scenario, *, url, seed=None, lockstep=False,
         summary["status_delay_s"] = PUBLISH_DELAY_S if latch_status else 0.0
         builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
         sender = builder.AddNamedSystem("station_sender", StationSender(
-            lcm=lcm, nq=nq, period_s=period, latch_status=latch_status))
+            lcm=lcm, nq=nq, period_s=period, latch_status=latch_status,
+            obstacle_motions=obstacle_motions))
         builder.Connect(station.outputs["arm.state"], sender.GetInputPort("robot_state"))
         builder.Connect(station.outputs["goal.detection"], sender.GetInputPort("detection"))
         senders.append(sender)
@@ -217,31 +224,80 @@ class ControlDiagram:
     """The ``StatusReceiver``."""
     controller: object
     period_s: float
+    obstacles: object = None
+    """The ``ObstacleReceiver`` (None without moving obstacles)."""
 
 
-CONTROL_INPUTS = ("X_WGoal", "V_WGoal", "X_WE", "robot_state", "keypoints_W", "velocity_scale")
-"""The controller inputs the LCM boundary carries (the rest stay unconnected)."""
+CONTROL_INPUTS = ("X_WGoal", "V_WGoal", "X_WE", "robot_state", "keypoints_W", "velocity_scale",
+                  "obstacle_distance", "moving_obstacle_poses", "obstacle_report")
+"""The controller inputs the LCM boundary carries, those of ``station.CONTROLLER_INPUTS``
+(the obstacle ones only with moving obstacles, as in process)."""
 
 
 def check_boundary_scenario(scenario, where):
     """Raises InputError for a scenario whose controller needs what the boundary does not
-    carry: ground-truth perception (no detections) or moving obstacles."""
+    carry: ground-truth perception (no detections)."""
     if scenario.perception.mode == "ground_truth":
         raise InputError(f"{where}: perception.mode ground_truth has no detections to send "
                          "over LCM; use camera or rendered")
-    if any(obstacle.motion for obstacle in scenario.obstacles):
-        raise InputError(f"{where}: moving obstacles are not carried over LCM yet")
+
+
+def add_obstacle_world(builder, scenario, *, plant, gen3, scene_graph, robot_state, inbox):
+    """The controller's own view of the moving obstacles, as the station's monitor gives it
+    in process: ``plant`` (the arm model, registered with ``scene_graph``) placed by
+    ``robot_state`` (the received status), the boxes placed by the received
+    ``lcmt_dct_obstacles`` (``ObstacleReceiver``), and an ``ObstacleClearanceMonitor`` of
+    the same pairs as the station's; returns (the receiver, {controller input name: output
+    port}) for ``obstacle_distance``, ``obstacle_report`` and ``moving_obstacle_poses``."""
+    from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+    from dct_drake.obstacles import is_moving
+    from dct_drake.station import collision_ids
+    from dct_drake.systems.lcm_bridge import ObstacleReceiver
+    from dct_drake.systems.obstacles import COUPLED_BODIES, ObstacleClearanceMonitor
+
+    moving = [obstacle for obstacle in scenario.obstacles if is_moving(obstacle)]
+    to_pose = builder.AddNamedSystem(
+        "arm_geometry_pose", MultibodyPositionToGeometryPose(plant, input_multibody_state=True))
+    builder.Connect(robot_state, to_pose.get_input_port())
+    builder.Connect(to_pose.get_output_port(),
+                    scene_graph.get_source_pose_port(plant.get_source_id()))
+    receiver = builder.AddNamedSystem("obstacle_receiver", ObstacleReceiver(
+        inbox=inbox, scene_graph=scene_graph, names=[o.name for o in moving],
+        sizes=[o.size for o in moving],
+        initial_poses=[o.pose.GetDeterministicValue() for o in moving],
+        period_s=1.0 / scenario.control_rate_hz))
+    builder.Connect(receiver.GetOutputPort("geometry_pose"),
+                    scene_graph.get_source_pose_port(receiver.source_id))
+    robot_ids, _ = collision_ids(plant, scene_graph, gen3)
+    monitor = builder.AddNamedSystem("obstacle_clearance_monitor", ObstacleClearanceMonitor(
+        robot_ids=robot_ids,
+        static_ids=plant.GetCollisionGeometriesForBody(plant.world_body()),
+        moving_sizes=dict(zip(receiver.geometry_ids, (o.size for o in moving))),
+        coupled_ids=[geometry_id for name in COUPLED_BODIES
+                     for geometry_id in plant.GetCollisionGeometriesForBody(
+                         plant.GetBodyByName(name, gen3))]))
+    builder.Connect(scene_graph.get_query_output_port(), monitor.GetInputPort("query_object"))
+    builder.Connect(receiver.GetOutputPort("moving_twists"),
+                    monitor.GetInputPort("moving_twists"))
+    return receiver, {
+        "obstacle_distance": monitor.GetOutputPort("closest_moving"),
+        "obstacle_report": monitor.GetOutputPort("report"),
+        "moving_obstacle_poses": receiver.GetOutputPort("X_WO"),
+    }
 
 
 def build_control_diagram(scenario, method, *, lcm, inbox):
     """The controller of ``method`` for ``scenario`` on LCM: ``LcmInterfaceSystem``, the
     status and detection receivers, the gripper pose from the status, the controller, and
     the command sender."""
+    from pydrake.geometry import SceneGraph
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.lcm import LcmInterfaceSystem
 
     from dct_drake import models
     from dct_drake.methods import MethodInputs, method_spec
+    from dct_drake.obstacles import is_moving
     from dct_drake.systems.goal import box_symmetries
     from dct_drake.systems.goal_estimation import add_goal_estimation
     from dct_drake.systems.lcm_bridge import (
@@ -257,12 +313,16 @@ def build_control_diagram(scenario, method, *, lcm, inbox):
 
     period = 1.0 / scenario.control_rate_hz
     poll_period, poll_offset = controller_poll_schedule(period)
-    plant, gen3 = make_arm_model(scenario)
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
+    # With moving obstacles the arm model's geometry goes into a SceneGraph of the
+    # controller's own, for the clearance to the received boxes.
+    scene_graph = (builder.AddNamedSystem("scene_graph", SceneGraph())
+                   if any(is_moving(obstacle) for obstacle in scenario.obstacles) else None)
+    plant, gen3 = make_arm_model(scenario, scene_graph=scene_graph)
     frame_E = plant.GetFrameByName(models.GRASP_FRAME, gen3)
     nq = plant.num_positions(gen3)
     gate = make_gate_params(scenario.perception)
-    builder = DiagramBuilder()
-    builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     status = builder.AddNamedSystem("status_receiver", StatusReceiver(
         inbox=inbox, initial_q=scenario.robot.initial_q, poll_period_s=poll_period,
         poll_offset_s=poll_offset))
@@ -297,8 +357,15 @@ def build_control_diagram(scenario, method, *, lcm, inbox):
         "keypoints_W": estimation.keypoints_W,
         "velocity_scale": detections.GetOutputPort("velocity_scale"),
     }
+    obstacles = None
+    if scene_graph is not None:
+        obstacles, obstacle_sources = add_obstacle_world(
+            builder, scenario, plant=plant, gen3=gen3, scene_graph=scene_graph,
+            robot_state=status.GetOutputPort("robot_state"), inbox=inbox)
+        sources.update(obstacle_sources)
+        builder.ExportOutput(obstacles.GetOutputPort("obstacle_counts"), "obstacle_counts")
     for name in CONTROL_INPUTS:
-        if controller.HasInputPort(name) and sources[name] is not None:
+        if controller.HasInputPort(name) and sources.get(name) is not None:
             builder.Connect(sources[name], controller.GetInputPort(name))
     sender = builder.AddNamedSystem("command_sender",
                                     CommandSender(lcm=lcm, nq=nq, period_s=period))
@@ -313,7 +380,7 @@ def build_control_diagram(scenario, method, *, lcm, inbox):
     diagram = builder.Build()
     diagram.set_name(f"lcm_control[{method}]")
     return ControlDiagram(diagram=diagram, status=status, controller=controller,
-                          period_s=period)
+                          period_s=period, obstacles=obstacles)
 
 
 def _newer_status(utime, nq):
@@ -337,7 +404,7 @@ def run_control(scenario, method, *, url, lockstep=False,
     from dct_drake.systems.lcm_bridge import PUBLISH_DELAY_S
 
     lcm = DrakeLcm(url)
-    inbox = MessageInbox(lcm, channels=[STATUS_CHANNEL, DETECTION_CHANNEL],
+    inbox = MessageInbox(lcm, channels=[STATUS_CHANNEL, DETECTION_CHANNEL, OBSTACLE_CHANNEL],
                          ignore=[COMMAND_CHANNEL, LCM_SELF_TEST])
     control = build_control_diagram(scenario, method, lcm=lcm, inbox=inbox)
     nq = len(scenario.robot.initial_q)
@@ -348,6 +415,8 @@ def run_control(scenario, method, *, url, lockstep=False,
     if not inbox.wait_for(STATUS_CHANNEL, _newer_status(-1, nq), timeout_s=startup_timeout_s):
         raise HardwareError(f"no driver status on {url} within {startup_timeout_s:g} s")
     control.status.take_pending(status_context)
+    if control.obstacles is not None:  # the boxes of that status's tick, sent before it
+        control.obstacles.take_pending(control.obstacles.GetMyMutableContextFromRoot(root))
     latest = control.status.filter(status_context).latest
     # The controller's clock starts at the driver's tick of the first status it takes.
     tick = int(round(from_utime(latest.utime) / period))
@@ -373,10 +442,13 @@ def run_control(scenario, method, *, url, lockstep=False,
     else:
         simulator.set_target_realtime_rate(1.0)
         simulator.AdvanceTo((ticks - 1) * period + PUBLISH_DELAY_S)
-    return {
+    counts = {
         "status": dict(control.diagram.GetOutputPort("status_counts").Eval(root)),
         "detections": dict(control.diagram.GetOutputPort("detection_counts").Eval(root)),
     }
+    if control.obstacles is not None:
+        counts["obstacles"] = dict(control.diagram.GetOutputPort("obstacle_counts").Eval(root))
+    return counts
 
 
 # --- the command line ------------------------------------------------------------------------
@@ -480,6 +552,6 @@ def control_main(args):
     except HardwareError as error:
         print(f"dct-drake control: {error}", file=sys.stderr)
         return 1
-    print(f"control: done; status {counts['status']}, detections {counts['detections']}")
+    print("control: done; " + ", ".join(f"{name} {value}" for name, value in counts.items()))
     return 0
 

@@ -1,12 +1,15 @@
 """The hardware boundary in plain Python: the LCM messages, their checks and the watchdog.
 
-Two processes exchange three messages (``docs/hardware.md``):
+Two processes exchange three messages, four with moving obstacles (``docs/hardware.md``):
 
 - ``GEN3_STATUS`` (``drake.lcmt_jaco_status``, driver -> control, every control tick): the
   arm's measured joint positions (rad) and velocities (rad/s) at ``utime``;
 - ``DCT_DETECTION`` (``dct_drake.lcmtypes.lcmt_dct_detection``, ours, driver -> control,
   once per frame the measurement gate accepted): the measured target pose and inlier
   keypoints, the capture time and the frame index;
+- ``DCT_OBSTACLES`` (``dct_drake.lcmtypes.lcmt_dct_obstacles``, ours, driver -> control,
+  every control tick before the status, only with moving obstacles): each moving box's
+  pose and twist at the tick;
 - ``GEN3_COMMAND`` (``drake.lcmt_jaco_command``, control -> driver, every control tick): the
   commanded joint velocities (rad/s) and the controller's integrated setpoint q_d (rad);
   ``utime`` echoes the status the command was computed from, so the driver can tell its
@@ -36,11 +39,12 @@ import numpy as np
 
 from drake import lcmt_jaco_command, lcmt_jaco_status
 
-from dct_drake.lcmtypes import lcmt_dct_detection
+from dct_drake.lcmtypes import lcmt_dct_detection, lcmt_dct_obstacles
 
 STATUS_CHANNEL = "GEN3_STATUS"
 COMMAND_CHANNEL = "GEN3_COMMAND"
 DETECTION_CHANNEL = "DCT_DETECTION"
+OBSTACLE_CHANNEL = "DCT_OBSTACLES"
 LCM_SELF_TEST = "LCM_SELF_TEST"
 """The channel of the udpm provider's own start-up test message (not a wrong channel)."""
 WATCHDOG_S = 0.1
@@ -145,6 +149,19 @@ class Detection:
     p_WK: np.ndarray
 
 
+@dc.dataclass(frozen=True, kw_only=True)
+class MovingObstacles:
+    """The moving boxes at ``utime`` (us), in the scenario's order: poses ``p_WO`` (n, 3) m
+    and ``R_WO`` (n, 3, 3), twists ``v_WO`` (n, 3) m/s of their origins and ``w_WO`` (n, 3)
+    rad/s, in W."""
+
+    utime: int
+    p_WO: np.ndarray
+    R_WO: np.ndarray
+    v_WO: np.ndarray
+    w_WO: np.ndarray
+
+
 def encode_status(status):
     message = lcmt_jaco_status()
     message.utime = int(status.utime)
@@ -220,9 +237,37 @@ def decode_detection(data, *, num_keypoints):
                      p_WK=p_WK)
 
 
+def encode_obstacles(obstacles):
+    message = lcmt_dct_obstacles()
+    message.utime = int(obstacles.utime)
+    message.num_obstacles = len(obstacles.p_WO)
+    message.p_WO = [[float(x) for x in row] for row in obstacles.p_WO]
+    message.R_WO = [[[float(x) for x in row] for row in R] for R in obstacles.R_WO]
+    message.v_WO = [[float(x) for x in row] for row in obstacles.v_WO]
+    message.w_WO = [[float(x) for x in row] for row in obstacles.w_WO]
+    return message.encode()
+
+
+def decode_obstacles(data, *, num_obstacles):
+    """The ``MovingObstacles`` in ``data``: ``num_obstacles`` boxes, finite values (raises
+    ``MessageError``)."""
+    message = _decode(lcmt_dct_obstacles, data)
+    if message.num_obstacles != num_obstacles:
+        raise MessageError(MessageReason.WRONG_SIZE, f"{message.num_obstacles} obstacles")
+    n = num_obstacles
+    fields = {
+        "p_WO": np.array(message.p_WO, dtype=float).reshape(n, 3),
+        "R_WO": np.array(message.R_WO, dtype=float).reshape(n, 3, 3),
+        "v_WO": np.array(message.v_WO, dtype=float).reshape(n, 3),
+        "w_WO": np.array(message.w_WO, dtype=float).reshape(n, 3),
+    }
+    _finite(*fields.values())
+    return MovingObstacles(utime=message.utime, **fields)
+
+
 def message_utime(data):
     """The ``utime`` of an encoded LCM message whose first field it is (None if too short):
-    all three of ours."""
+    all four of ours."""
     if len(data) < 16:
         return None
     return struct.unpack(">q", bytes(data[8:16]))[0]

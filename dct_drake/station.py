@@ -105,7 +105,7 @@ class TrackingStation:
         return self.work_cell.model_instance
 
 
-def _collision_ids(plant, scene_graph, model_instance):
+def collision_ids(plant, scene_graph, model_instance):
     """Proximity geometries of the arm and of everything welded to the world."""
     inspector = scene_graph.model_inspector()
     robot, environment = [], []
@@ -199,7 +199,7 @@ def _add_perception(builder, scenario, plant, gen3, outputs, target, true_goal, 
 def _add_monitors(builder, scenario, station, target, moving_source):
     plant, scene_graph, gen3 = station.plant, station.scene_graph, station.model_instance
     outputs = station.outputs
-    robot_ids, environment_ids = _collision_ids(plant, scene_graph, gen3)
+    robot_ids, environment_ids = collision_ids(plant, scene_graph, gen3)
     station.collision_ids = (tuple(robot_ids), tuple(environment_ids))
     # The plant only accepts contacts between its own geometries: the target (another
     # geometry source) is filtered out of every pair, and its clearance to the gripper is

@@ -215,16 +215,20 @@ def kinematic_time_step(scenario):
     return PLANT_TIME_STEP_S if grid_hz > 1.0 / PLANT_TIME_STEP_S else 1.0 / grid_hz
 
 
-def make_arm_model(scenario, *, plant_mode=None):
+def make_arm_model(scenario, *, plant_mode=None, scene_graph=None):
     """The arm's model alone, as a controller in another process sees it: a finalized
     MultibodyPlant (not in a diagram, never stepped) of the work cell's arm and static
     obstacles at the scenario's start, with the time step the work cell's arm has in mode
-    ``plant_mode`` (default ``scenario.robot.plant``); returns (plant, the Gen3 instance)."""
+    ``plant_mode`` (default ``scenario.robot.plant``); returns (plant, the Gen3 instance).
+    With ``scene_graph`` the plant registers its geometry there (place it with a
+    ``MultibodyPositionToGeometryPose``)."""
     mode = scenario.robot.plant if plant_mode is None else plant_mode
     if mode not in PLANT_MODES:
         raise ValueError(f"robot.plant ({mode!r}) must be one of {PLANT_MODES}")
     plant = MultibodyPlant(
         time_step=PLANT_TIME_STEP_S if mode == "dynamic" else kinematic_time_step(scenario))
+    if scene_graph is not None:
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
     gen3 = _load(plant, scenario)
     plant.Finalize()
     plant.SetDefaultPositions(gen3, np.asarray(scenario.robot.initial_q, dtype=float))

@@ -14,15 +14,18 @@ from dct_drake.lcm_boundary import (
     CommandGate,
     Detection,
     JointCommand,
+    MovingObstacles,
     MessageError,
     MessageInbox,
     MessageReason,
     NewestFilter,
     decode_command,
     decode_detection,
+    decode_obstacles,
     decode_status,
     encode_command,
     encode_detection,
+    encode_obstacles,
     encode_status,
     message_utime,
     to_utime,
@@ -53,6 +56,29 @@ def test_messages_round_trip_bit_exactly():
     assert np.array_equal(got.p_WT, sent.p_WT) and np.array_equal(got.R_WT, R)
     assert np.array_equal(got.p_WK, p_WK, equal_nan=True)
     assert message_utime(encode_detection(sent)) == 33333
+
+
+def test_the_obstacle_message_round_trips_and_is_checked():
+    rng = np.random.default_rng(1)
+    R = np.stack([np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(2)])
+    sent = MovingObstacles(utime=40000, p_WO=rng.normal(size=(2, 3)), R_WO=R,
+                           v_WO=rng.normal(size=(2, 3)), w_WO=rng.normal(size=(2, 3)))
+    data = encode_obstacles(sent)
+    got = decode_obstacles(data, num_obstacles=2)
+    assert got.utime == 40000 and message_utime(data) == 40000
+    for name in ("p_WO", "R_WO", "v_WO", "w_WO"):
+        assert np.array_equal(getattr(got, name), getattr(sent, name)), name
+    with pytest.raises(MessageError) as error:
+        decode_obstacles(data, num_obstacles=1)
+    assert error.value.reason is MessageReason.WRONG_SIZE
+    with pytest.raises(MessageError) as error:
+        decode_obstacles(data[:-8], num_obstacles=2)
+    assert error.value.reason is MessageReason.WRONG_SIZE
+    bad = MovingObstacles(utime=1, p_WO=np.full((1, 3), np.nan), R_WO=np.eye(3)[None],
+                          v_WO=np.zeros((1, 3)), w_WO=np.zeros((1, 3)))
+    with pytest.raises(MessageError) as error:
+        decode_obstacles(encode_obstacles(bad), num_obstacles=1)
+    assert error.value.reason is MessageReason.NON_FINITE
 
 
 @pytest.mark.parametrize("data, reason", [
@@ -186,9 +212,6 @@ def test_bad_hardware_flags_exit_2_with_one_line(argv, fragment, capsys, tmp_pat
 
 @pytest.mark.parametrize("overrides, fragment", [
     ("{perception: {mode: ground_truth}}", "ground_truth"),
-    ("{obstacles: [{name: box, size: [0.1, 0.1, 0.1], pose: {translation: [0.5, 0.3, 0.05]},"
-     " motion: [!Translate {t_start: 0.0, t_end: 1.0, velocity: [0.0, 0.01, 0.0]}]}]}",
-     "moving obstacles"),
 ])
 def test_what_the_boundary_does_not_carry_is_refused(overrides, fragment):
     from dct_drake.hardware import check_boundary_scenario

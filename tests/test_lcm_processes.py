@@ -8,6 +8,7 @@ test process, against a real driver in lockstep (``_faulty_session``).
 import json
 import os
 from pathlib import Path
+import re
 import signal
 import socket
 import subprocess
@@ -44,11 +45,14 @@ def _url():
     return f"udpm://239.255.76.67:{_free_udp_port()}?ttl=0"
 
 
-def _scenario(tmp_path, duration_s):
-    source = (scenarios_dir() / "mixed_disturbance.yaml").read_text()
+def _scenario(tmp_path, duration_s, name="mixed_disturbance"):
+    """The shipped scenario ``name`` cut to ``duration_s`` (s), written into ``tmp_path``."""
+    source = (scenarios_dir() / f"{name}.yaml").read_text()
     demo = scenarios_dir() / "demos" / "approach.csv"
     source = source.replace("demonstration: demos/approach.csv", f"demonstration: {demo}")
-    source = source.replace("duration_s: 12.0", f"duration_s: {duration_s}")
+    source, count = re.subn(r"^duration_s: [0-9.]+", f"duration_s: {duration_s}", source,
+                            flags=re.MULTILINE)
+    assert count == 1
     path = tmp_path / "short.yaml"
     path.write_text(source)
     return path
@@ -133,6 +137,24 @@ def test_lockstep_equals_the_in_process_trial(tmp_path, plant):
     _assert_lockstep_equal(out, reference)
     expected_delay = {"kinematic": 0.0, "dynamic": 1e-4}[plant]
     assert json.loads((out / "lcm.json").read_text())["status_delay_s"] == expected_delay
+
+
+def test_lockstep_equals_the_in_process_trial_with_a_moving_obstacle(tmp_path):
+    """The driver sends the moving box's pose and twist every tick (``DCT_OBSTACLES``); the
+    controller's own clearance monitor gives dct's coupling and the safety layer what the
+    station's gives them in process (2 s of obstacle_moving_stop, dynamic plant: the box
+    slides in and stops on the approach, the coupling offset reaches its 150 mm bound)."""
+    out, reference = _lockstep_run(tmp_path, _scenario(tmp_path, 2.0, "obstacle_moving_stop"),
+                                   plant="dynamic", seed=0, method="dct")
+    _assert_lockstep_equal(out, reference)
+    coupling = reference.series["obstacle_coupling"]
+    assert np.linalg.norm(coupling[:, :3], axis=1).max() > 0.1  # m: the coupling acted
+    log = np.load(out / "log.npz")
+    np.testing.assert_array_equal(log["obstacle_clearance"],
+                                  reference.series["obstacle_clearance"])
+    done = [line for line in (tmp_path / "control.log").read_text().splitlines()
+            if line.startswith("control: done")]
+    assert done and "obstacles {'ACCEPTED': 200," in done[0], done
 
 
 def _send(lcm, command_utime, v, *, nq=7):

@@ -2,3 +2,4 @@
 them (the generated Python needs only the standard library)."""
 
 from dct_drake.lcmtypes.lcmt_dct_detection import lcmt_dct_detection
+from dct_drake.lcmtypes.lcmt_dct_obstacles import lcmt_dct_obstacles

@@ -36,12 +36,20 @@ after).
 import numpy as np
 
 from pydrake.common.value import Value
+from pydrake.geometry import (
+    Box,
+    FramePoseVector,
+    GeometryFrame,
+    GeometryInstance,
+    ProximityProperties,
+)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
 from dct_drake.lcm_boundary import (
     COMMAND_CHANNEL,
     DETECTION_CHANNEL,
+    OBSTACLE_CHANNEL,
     RESTART_GAP_S,
     STATUS_CHANNEL,
     WATCHDOG_S,
@@ -49,11 +57,14 @@ from dct_drake.lcm_boundary import (
     CommandGate,
     Detection,
     JointCommand,
+    MovingObstacles,
     NewestFilter,
     decode_detection,
+    decode_obstacles,
     decode_status,
     encode_command,
     encode_detection,
+    encode_obstacles,
     encode_status,
     from_utime,
     to_utime,
@@ -122,14 +133,18 @@ class StationSender(LeafSystem):
     tick, then on ``STATUS_CHANNEL`` ``robot_state`` ([q, v], rad, rad/s) with the tick as
     ``utime``. With ``latch_status`` the status is instead latched in a discrete update at
     the tick (after the tick's unrestricted updates: what a discrete-update controller reads
-    at the tick) and published ``PUBLISH_DELAY_S`` later. A forced publish sends the status
-    again (the driver repeats its first one until a controller answers).
+    at the tick) and published ``PUBLISH_DELAY_S`` later. With ``obstacle_motions`` (the
+    moving boxes' ``TargetMotion``, in the scenario's order), each status is preceded by the
+    boxes' poses and twists at its tick on ``OBSTACLE_CHANNEL``, the poses the station's
+    ``MovingObstacleSource`` holds after the tick's update. A forced publish sends the status
+    (and the boxes) again (the driver repeats its first one until a controller answers).
     """
 
-    def __init__(self, *, lcm, nq, period_s, latch_status=False):
+    def __init__(self, *, lcm, nq, period_s, latch_status=False, obstacle_motions=()):
         super().__init__()
         self._lcm = lcm
         self._nq = nq
+        self._obstacle_motions = list(obstacle_motions)
         self._latch_status = bool(latch_status)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
         self._detection_port = self.DeclareAbstractInputPort("detection", Value[object](None))
@@ -172,6 +187,13 @@ class StationSender(LeafSystem):
                 return
         else:
             t, x = context.get_time(), self._state_port.Eval(context)
+        if self._obstacle_motions:
+            poses = [motion.pose(t) for motion in self._obstacle_motions]
+            self._lcm.Publish(OBSTACLE_CHANNEL, encode_obstacles(MovingObstacles(
+                utime=to_utime(t), p_WO=[X.translation() for X in poses],
+                R_WO=[X.rotation().matrix() for X in poses],
+                v_WO=[motion.velocity(t) for motion in self._obstacle_motions],
+                w_WO=[motion.angular_velocity(t) for motion in self._obstacle_motions])))
         self._lcm.Publish(STATUS_CHANNEL, encode_status(ArmStatus(
             utime=to_utime(t), q=x[: self._nq], v=x[self._nq:])))
 
@@ -476,6 +498,113 @@ class DetectionReceiver(LeafSystem):
         since = context.get_time() - from_utime(latest.utime)
         output.SetAtIndex(0, lost_velocity_scale(since, lost_timeout_s=self._lost_timeout_s,
                                                  ramp_s=self._ramp_s))
+
+    def _calc_counts(self, context, output):
+        output.set_value(dict(self.filter(context).counts))
+
+
+class ObstacleReceiver(LeafSystem):
+    """The controller's moving obstacles from the received ``lcmt_dct_obstacles``: what the
+    station's ``MovingObstacleSource`` gives an in-process controller, and the boxes'
+    twists.
+
+    .. pydrake_system::
+
+        name: ObstacleReceiver
+        output_ports:
+        - geometry_pose
+        - X_WO
+        - moving_twists
+        - obstacle_counts
+
+    Registers one geometry frame per box of ``sizes`` (m; the scenario's moving obstacles,
+    named ``names``) with ``scene_graph``, a box with the proximity role, and takes the
+    ``OBSTACLE_CHANNEL`` messages from ``inbox`` at every tick (``period_s``, s) in an
+    unrestricted update, as the station's source samples its boxes, holding the newest valid
+    one. ``geometry_pose`` places the boxes in ``scene_graph``; ``X_WO`` is their poses, 12
+    numbers each (``sensing.pose_to_vector``); ``moving_twists`` is ``[v_WO, w_WO, p_WO]``
+    of each box (m/s, rad/s, m; the ``ObstacleClearanceMonitor``'s input). Before the first
+    message the boxes are at ``initial_poses`` (``RigidTransform``, as written in the
+    scenario) at rest. ``take_pending`` takes the pending messages from outside a simulation
+    (the first one, with the first status).
+    """
+
+    def __init__(self, *, inbox, scene_graph, names, sizes, initial_poses, period_s):
+        super().__init__()
+        self._inbox = inbox
+        self._source_id = scene_graph.RegisterSource("received_obstacles")
+        self._frames = []
+        self._geometry_ids = []
+        for name, size in zip(names, sizes):
+            frame_id = scene_graph.RegisterFrame(self._source_id, GeometryFrame(name))
+            geometry = GeometryInstance(RigidTransform(), Box(*size), name)
+            geometry.set_proximity_properties(ProximityProperties())
+            self._geometry_ids.append(
+                scene_graph.RegisterGeometry(self._source_id, frame_id, geometry))
+            self._frames.append(frame_id)
+        n = len(self._frames)
+        self._initial = MovingObstacles(
+            utime=-1, p_WO=np.array([X.translation() for X in initial_poses]).reshape(n, 3),
+            R_WO=np.array([X.rotation().matrix() for X in initial_poses]).reshape(n, 3, 3),
+            v_WO=np.zeros((n, 3)), w_WO=np.zeros((n, 3)))
+        self._make_filter = lambda: NewestFilter(
+            lambda data: decode_obstacles(data, num_obstacles=n), restart_gap_s=RESTART_GAP_S)
+        self._index = self.DeclareAbstractState(Value[object](Shared(self._make_filter())))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
+        ticket = {self.abstract_state_ticket(self._index)}
+        self.DeclareAbstractOutputPort("geometry_pose", lambda: Value(FramePoseVector()),
+                                       self._calc_geometry_pose, prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("X_WO", 12 * n, self._calc_poses,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("moving_twists", 9 * n, self._calc_twists,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareAbstractOutputPort("obstacle_counts", lambda: Value[object]({}),
+                                       self._calc_counts, prerequisites_of_calc=ticket)
+
+    @property
+    def source_id(self):
+        return self._source_id
+
+    @property
+    def geometry_ids(self):
+        """The boxes' geometries, in the order of ``sizes``."""
+        return list(self._geometry_ids)
+
+    def filter(self, context):
+        """The ``NewestFilter`` in ``context``."""
+        return context.get_abstract_state(self._index).get_value().value
+
+    def _update(self, context, state):
+        state.get_mutable_abstract_state(self._index).set_value(
+            _take(self._inbox, OBSTACLE_CHANNEL, self.filter(context)))
+
+    def take_pending(self, context):
+        """Takes the pending messages into ``context`` (this system's) at once."""
+        context.get_mutable_abstract_state(self._index).set_value(
+            _take(self._inbox, OBSTACLE_CHANNEL, self.filter(context)))
+
+    def _latest(self, context):
+        latest = self.filter(context).latest
+        return self._initial if latest is None else latest
+
+    def _poses(self, context):
+        latest = self._latest(context)
+        return [RigidTransform(RotationMatrix(R), p) for p, R in zip(latest.p_WO, latest.R_WO)]
+
+    def _calc_geometry_pose(self, context, output):
+        poses = FramePoseVector()
+        for frame_id, X_WO in zip(self._frames, self._poses(context)):
+            poses.set_value(frame_id, X_WO)
+        output.set_value(poses)
+
+    def _calc_poses(self, context, output):
+        output.SetFromVector(np.concatenate(
+            [pose_to_vector(X_WO) for X_WO in self._poses(context)]))
+
+    def _calc_twists(self, context, output):
+        latest = self._latest(context)
+        output.SetFromVector(np.concatenate([latest.v_WO, latest.w_WO, latest.p_WO],
+                                            axis=1).ravel())
 
     def _calc_counts(self, context, output):
         output.set_value(dict(self.filter(context).counts))

@@ -127,6 +127,7 @@ class ObstacleClearanceMonitor(LeafSystem):
         name: ObstacleClearanceMonitor
         input_ports:
         - query_object
+        - moving_twists (with moving_sizes)
         output_ports:
         - report
         - clearance
@@ -138,17 +139,36 @@ class ObstacleClearanceMonitor(LeafSystem):
     ``clearance`` is ``[moving penetration depth, min distance to any obstacle, min distance
     to a moving one]`` (m, for the logs and the metrics); ``closest_moving`` is ``[d, n_W]``
     of the closest moving pair (the safety layer's input; d = inf without one).
+
+    The moving boxes' twists (for the pairs' ``v_WO``) come from their motions at the
+    context's time, or, when the boxes are given by their sizes alone (a controller in
+    another process, told the boxes' poses and twists), from ``moving_twists``:
+    ``[v_WO (m/s), w_WO (rad/s), p_WO (m)]`` of each box's origin, 9 numbers per box in the
+    order of ``moving_sizes``.
     """
 
-    def __init__(self, *, robot_ids, static_ids, moving_motions, coupled_ids=()):
-        """``moving_motions``: ``{GeometryId: TargetMotion}``; ``coupled_ids``: the robot
-        geometries whose pairs with moving obstacles are reported for the coupling."""
+    def __init__(self, *, robot_ids, static_ids, moving_motions=None, moving_sizes=None,
+                 coupled_ids=()):
+        """``moving_motions``: ``{GeometryId: TargetMotion}``, or ``moving_sizes``:
+        ``{GeometryId: box size (3,) m}`` (then the twists are an input); ``coupled_ids``: the
+        robot geometries whose pairs with moving obstacles are reported for the coupling."""
         super().__init__()
+        if moving_motions is not None and moving_sizes is not None:
+            raise ValueError("ObstacleClearanceMonitor: moving_motions or moving_sizes, "
+                             "not both")
         self._robot = tuple(sorted(robot_ids, key=lambda g: g.get_value()))
         self._static = tuple(static_ids)
-        self._moving = dict(moving_motions)
+        self._moving = dict(moving_motions or {})
+        self._sizes = ({g: np.asarray(m.size, dtype=float) for g, m in self._moving.items()}
+                       if moving_sizes is None
+                       else {g: np.asarray(size, dtype=float)
+                             for g, size in moving_sizes.items()})
         self._coupled = frozenset(coupled_ids)
         self._query_port = self.DeclareAbstractInputPort("query_object", Value(QueryObject()))
+        self._twists_port = None
+        if moving_sizes is not None:
+            self._twists_port = self.DeclareVectorInputPort("moving_twists",
+                                                            9 * len(self._sizes))
         self._report_port = self.DeclareAbstractOutputPort(
             "report", lambda: Value[object](None), self._calc_report)
         self.DeclareVectorOutputPort("clearance", 3, self._calc_clearance)
@@ -161,19 +181,25 @@ class ObstacleClearanceMonitor(LeafSystem):
         min_moving, n_moving, depth = np.inf, np.zeros(3), 0.0
         pairs = []
         # Each moving box's velocity once: v_O, w, p_O (``obstacles.point_velocity``).
-        twists = {
-            obstacle_id: (motion.velocity(t), motion.angular_velocity(t), motion.position(t))
-            for obstacle_id, motion in self._moving.items()
-        }
+        if self._twists_port is None:
+            twists = {
+                obstacle_id: (motion.velocity(t), motion.angular_velocity(t),
+                              motion.position(t))
+                for obstacle_id, motion in self._moving.items()
+            }
+        else:
+            rows = np.asarray(self._twists_port.Eval(context), dtype=float).reshape(-1, 9)
+            twists = {obstacle_id: (row[:3], row[3:6], row[6:])
+                      for obstacle_id, row in zip(self._sizes, rows)}
         boxes = {
-            obstacle_id: (query.GetPoseInWorld(obstacle_id).GetAsMatrix34(), 0.5 * motion.size)
-            for obstacle_id, motion in self._moving.items()
+            obstacle_id: (query.GetPoseInWorld(obstacle_id).GetAsMatrix34(), 0.5 * size)
+            for obstacle_id, size in self._sizes.items()
         }
         for robot_id in self._robot:
             for obstacle_id in self._static:
                 d = query.ComputeSignedDistancePairClosestPoints(robot_id, obstacle_id).distance
                 min_distance = min(min_distance, d)
-            for obstacle_id, motion in self._moving.items():
+            for obstacle_id in self._sizes:
                 pair = query.ComputeSignedDistancePairClosestPoints(robot_id, obstacle_id)
                 d = float(pair.distance)
                 min_distance = min(min_distance, d)
