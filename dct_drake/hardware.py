@@ -4,8 +4,9 @@ processes that talk LCM, in the pattern of Drake's ``examples/hardware_sim``
 
 - ``driver`` simulates the station as a trial does (arm, target, obstacles, camera and
   perception), publishes the arm status every control tick (with moving obstacles, the
-  boxes' poses and twists before it) and each accepted detection, and applies the joint-velocity commands it receives through the ``CommandGate`` (checks,
-  ordering, the 0.1 s watchdog). At the end it writes the trial's outputs.
+  boxes' poses and twists before it) and each accepted detection, and applies the
+  joint-velocity commands it receives through the ``CommandGate`` (checks, ordering, the
+  0.1 s watchdog). At the end it writes the trial's outputs.
 - ``control`` runs the method's controller (the sub-diagram ``make_controller`` builds) in
   one Diagram on ``LcmInterfaceSystem``, fed from the received status and detections (and
   its own clearance monitor on the received boxes), and publishes its commands.
