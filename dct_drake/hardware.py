@@ -31,9 +31,12 @@ from dct_drake.lcm_boundary import (
     LCM_SELF_TEST,
     OBSTACLE_CHANNEL,
     STATUS_CHANNEL,
+    RESTART_GAP_S,
+    WATCHDOG_S,
     MessageError,
     decode_command,
     decode_status,
+    encode_status,
     from_utime,
     to_utime,
 )
@@ -384,20 +387,44 @@ def build_control_diagram(scenario, method, *, lcm, inbox):
                           period_s=period, obstacles=obstacles)
 
 
-def _newer_status(utime, nq):
+def _next_status(utime, nq):
+    """A check of encoded statuses: newer than ``utime`` (us), or a restarted driver's (more
+    than ``RESTART_GAP_S`` behind it)."""
+    gap = to_utime(RESTART_GAP_S)
+
     def check(data):
         try:
-            return decode_status(data, nq=nq).utime > utime
+            other = decode_status(data, nq=nq).utime
         except MessageError:
             return False
+        return other > utime or other < utime - gap
     return check
+
+
+def _add_counts(total, counts):
+    for name, values in counts.items():
+        kept = total.setdefault(name, {})
+        for reason, count in values.items():
+            kept[reason] = kept.get(reason, 0) + count
+    return total
 
 
 def run_control(scenario, method, *, url, lockstep=False,
                 lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, startup_timeout_s=STARTUP_TIMEOUT_S,
                 log=print):
-    """Runs the controller of ``method`` against a driver over LCM at ``url`` until
-    ``scenario.duration_s``; returns the receivers' counts."""
+    """Runs the controller of ``method`` against a driver over LCM at ``url`` until the
+    driver's last tick of ``scenario.duration_s``; returns the receivers' counts (and
+    ``restarts``: how often a restarted driver was taken up).
+
+    The controller's clock is the driver's, as in Drake's ``LcmDrivenLoop``: it starts at
+    the tick of the first status and advances to the tick of each newer one (the driver
+    paces itself in real time, or in lockstep on the commands), so a driver slower than
+    real time is followed, not outrun. A status more than ``RESTART_GAP_S`` behind the last
+    one is a restarted driver's: the controller re-initializes from it (a fresh Context, as
+    at the start). Without a newer status for ``lockstep_timeout_s`` (s of wall time) it
+    stops: normally when that is within the watchdog's 0.1 s of the end in real time,
+    else with a ``HardwareError``.
+    """
     from pydrake.lcm import DrakeLcm
     from pydrake.systems.analysis import Simulator
 
@@ -410,46 +437,77 @@ def run_control(scenario, method, *, url, lockstep=False,
     control = build_control_diagram(scenario, method, lcm=lcm, inbox=inbox)
     nq = len(scenario.robot.initial_q)
     period = control.period_s
-    simulator = Simulator(control.diagram)
-    root = simulator.get_mutable_context()
-    status_context = control.status.GetMyMutableContextFromRoot(root)
-    if not inbox.wait_for(STATUS_CHANNEL, _newer_status(-1, nq), timeout_s=startup_timeout_s):
-        raise HardwareError(f"no driver status on {url} within {startup_timeout_s:g} s")
-    control.status.take_pending(status_context)
-    if control.obstacles is not None:  # the boxes of that status's tick, sent before it
-        control.obstacles.take_pending(control.obstacles.GetMyMutableContextFromRoot(root))
-    latest = control.status.filter(status_context).latest
-    # The controller's clock starts at the driver's tick of the first status it takes.
-    tick = int(round(from_utime(latest.utime) / period))
-    root.SetTime(tick * period)
-    simulator.Initialize()
-    log(f"control: {method} took the driver's status of t = {tick * period:g} s on {url}; "
-        f"running {'in lockstep' if lockstep else 'in real time'}", flush=True)
     ticks = int(round(scenario.duration_s / period))
-    if lockstep:
-        # The driver publishes the statuses of ticks 0 .. ticks - 1 (none at its end).
+    mode = "in lockstep" if lockstep else "in real time"
+
+    def counts_of(root):
+        counts = {
+            "status": dict(control.diagram.GetOutputPort("status_counts").Eval(root)),
+            "detections": dict(control.diagram.GetOutputPort("detection_counts").Eval(root)),
+        }
+        if control.obstacles is not None:
+            counts["obstacles"] = dict(
+                control.diagram.GetOutputPort("obstacle_counts").Eval(root))
+        return counts
+
+    def start():
+        """A Simulator initialized from the pending statuses; (it, the tick)."""
+        simulator = Simulator(control.diagram)
+        root = simulator.get_mutable_context()
+        control.status.take_pending(control.status.GetMyMutableContextFromRoot(root))
+        if control.obstacles is not None:  # the boxes of that status's tick, sent before it
+            control.obstacles.take_pending(control.obstacles.GetMyMutableContextFromRoot(root))
+        latest = control.status.filter(control.status.GetMyContextFromRoot(root)).latest
+        # The controller's clock starts at the driver's tick of the status it took.
+        tick = int(round(from_utime(latest.utime) / period))
+        root.SetTime(tick * period)
+        simulator.Initialize()
+        simulator.AdvanceTo(tick * period + PUBLISH_DELAY_S)  # its command is out
+        return simulator, tick
+
+    if not inbox.wait_for(STATUS_CHANNEL, _next_status(-1, nq), timeout_s=startup_timeout_s):
+        raise HardwareError(f"no driver status on {url} within {startup_timeout_s:g} s")
+    simulator, tick = start()
+    log(f"control: {method} took the driver's status of t = {tick * period:g} s on {url}; "
+        f"running {mode}", flush=True)
+    total, restarts = {}, 0
+    # The driver publishes the statuses of ticks 0 .. ticks - 1 (none at its end).
+    while tick < ticks - 1:
+        root = simulator.get_context()
+        latest = control.status.filter(control.status.GetMyContextFromRoot(root)).latest
+        if latest.utime < to_utime(tick * period - RESTART_GAP_S):
+            # A poll took a restarted driver's status: start again from it.
+            inbox.requeue(STATUS_CHANNEL, encode_status(latest))
+            _add_counts(total, counts_of(root))
+            restarts += 1
+            simulator, tick = start()
+            log(f"control: the driver restarted; took its status of t = {tick * period:g} s",
+                flush=True)
+            continue
+        newest = latest.utime
+        if int(round(from_utime(newest) / period)) <= tick:
+            # Nothing taken beyond the clock yet (in real time a poll may have): wait.
+            check = _next_status(newest, nq)
+            if not inbox.wait_for(STATUS_CHANNEL, check, timeout_s=lockstep_timeout_s):
+                if not lockstep and (ticks - 1 - tick) * period <= WATCHDOG_S:
+                    break  # the last statuses were lost
+                raise HardwareError(f"no driver status on {url} for {lockstep_timeout_s:g} "
+                                    f"s after t = {tick * period:g} s")
+            utimes = [decode_status(data, nq=nq).utime
+                      for data in inbox.pending(STATUS_CHANNEL) if check(data)]
+            if max(utimes) < newest:  # only a restarted driver's: start again from them
+                _add_counts(total, counts_of(root))
+                restarts += 1
+                simulator, tick = start()
+                log(f"control: the driver restarted; took its status of t = "
+                    f"{tick * period:g} s", flush=True)
+                continue
+            newest = max(utimes)
+        tick = int(round(from_utime(newest) / period))
         simulator.AdvanceTo(tick * period + PUBLISH_DELAY_S)
-        while tick < ticks - 1:
-            utime = control.status.filter(status_context).latest.utime
-            if not inbox.wait_for(STATUS_CHANNEL, _newer_status(utime, nq),
-                                  timeout_s=lockstep_timeout_s):
-                raise HardwareError(f"no driver status on {url} for {lockstep_timeout_s:g} s "
-                                    f"after t = {tick * period:g} s")
-            newest = max(decode_status(data, nq=nq).utime
-                         for data in inbox.pending(STATUS_CHANNEL)
-                         if _newer_status(utime, nq)(data))
-            tick = int(round(from_utime(newest) / period))
-            simulator.AdvanceTo(tick * period + PUBLISH_DELAY_S)
-    else:
-        simulator.set_target_realtime_rate(1.0)
-        simulator.AdvanceTo((ticks - 1) * period + PUBLISH_DELAY_S)
-    counts = {
-        "status": dict(control.diagram.GetOutputPort("status_counts").Eval(root)),
-        "detections": dict(control.diagram.GetOutputPort("detection_counts").Eval(root)),
-    }
-    if control.obstacles is not None:
-        counts["obstacles"] = dict(control.diagram.GetOutputPort("obstacle_counts").Eval(root))
-    return counts
+    _add_counts(total, counts_of(simulator.get_context()))
+    total["restarts"] = restarts
+    return total
 
 
 # --- the command line ------------------------------------------------------------------------

@@ -403,6 +403,10 @@ class MessageInbox:
         queue.clear()
         return messages
 
+    def requeue(self, channel, data):
+        """Puts ``data`` back at the front of ``channel``'s queue (taken again next)."""
+        self._queues[channel].appendleft(data)
+
     def pending(self, channel):
         """The messages of ``channel`` not yet taken (left in the queue)."""
         return list(self._queues[channel])
