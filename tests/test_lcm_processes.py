@@ -340,3 +340,51 @@ def test_killing_the_controller_halts_the_arm_within_the_watchdog_timeout(tmp_pa
     assert after.sum() > 10 and np.all(v[after] == 0.0)
     boundary = json.loads((out / "lcm.json").read_text())
     assert boundary["watchdog_trips"] == 1
+
+
+def test_a_restarted_driver_is_followed_by_a_controller_that_starts_again(tmp_path):
+    """SIGKILL on the driver past 1.1 s of a 2 s lockstep run, then a new driver on the same
+    bus: its statuses start again at 0 (more than ``RESTART_GAP_S`` behind), the controller
+    re-initializes from the first (a fresh Context) and the new driver's trial is the
+    in-process one to the bit."""
+    from pydrake.lcm import DrakeLcm
+
+    from dct_drake.scenario import load_scenario
+    from dct_drake.trial import simulate_trial
+
+    scenario_path = _scenario(tmp_path, 2.0)
+    url = _url()
+    lcm = DrakeLcm(url)
+    latest = []
+    lcm.Subscribe(STATUS_CHANNEL, lambda data: latest.append(decode_status(data, nq=7).utime))
+    logs = [open(tmp_path / f"{name}.log", "w") for name in ("driver1", "control", "driver2")]
+    common = ["--lcm", url, "--plant", "kinematic", "--lockstep"]
+    processes = []
+    killed_at = None
+    try:
+        processes.append(_spawn(["driver", scenario_path, *common, "--seed", "3",
+                                 "--no-plots", "--out", tmp_path / "first"], logs[0]))
+        processes.append(_spawn(["control", scenario_path, *common, "--method", "dct"],
+                                logs[1]))
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and processes[0].poll() is None:
+            lcm.HandleSubscriptions(20)
+            if latest and from_utime(latest[-1]) >= 1.1:
+                processes[0].send_signal(signal.SIGKILL)
+                killed_at = from_utime(latest[-1])
+                break
+        processes[0].wait(timeout=10)
+        processes.append(_spawn(["driver", scenario_path, *common, "--seed", "3",
+                                 "--no-plots", "--out", tmp_path / "second"], logs[2]))
+        reference = simulate_trial(load_scenario(scenario_path), "dct", seed=3,
+                                   plant="kinematic")
+        codes = _finish(processes[1:], 400)
+    finally:
+        _kill(processes)
+        for log in logs:
+            log.close()
+    control_log = (tmp_path / "control.log").read_text()
+    assert killed_at is not None and codes == [0, 0], control_log[-2000:]
+    assert "control: the driver restarted; took its status of t = 0 s" in control_log
+    assert "restarts 1" in control_log
+    _assert_lockstep_equal(tmp_path / "second", reference)
