@@ -11,11 +11,11 @@ processes that talk LCM, in the pattern of Drake's ``examples/hardware_sim``
   one Diagram on ``LcmInterfaceSystem``, fed from the received status and detections (and
   its own clearance monitor on the received boxes), and publishes its commands.
 
-Both run paced in real time (realtime rate 1) from the first exchange on; with
-``--lockstep`` on both, the driver advances one control period per command (the command
-echoing the status of the tick it answers) and the controller one per status, so the trial
-is the in-process one (``lockstep`` below). Only ``memq://`` and multicast on this machine
-(``udpm://239.x.y.z:PORT?ttl=0``) are accepted as URLs.
+The driver runs paced in real time (realtime rate 1) from the first exchange on, and the
+controller's clock follows the driver's statuses (``run_control``); with ``--lockstep`` the
+driver advances one control period per command (the command echoing the status of the tick
+it answers), so the trial is the in-process one (``systems.lcm_bridge``). Only ``memq://``
+and multicast on this machine (``udpm://239.x.y.z:PORT?ttl=0``) are accepted as URLs.
 """
 
 import dataclasses as dc
@@ -521,8 +521,9 @@ def _add_common_arguments(parser):
     parser.add_argument("--plant", choices=("dynamic", "kinematic"), default=None,
                         help="arm model, overriding the scenario's robot.plant")
     parser.add_argument("--lockstep", action="store_true",
-                        help="advance one control period per message of the other side "
-                        "(deterministic; both processes need it)")
+                        help="deterministic: the driver advances one control period per "
+                        "command (the controller always advances per status; with it, a "
+                        "silent driver is an error even at the end)")
     parser.add_argument("--lockstep-timeout", type=float, default=LOCKSTEP_TIMEOUT_S,
                         metavar="S", help="in lockstep, the longest wait for a tick's "
                         f"message (s of wall time, default {LOCKSTEP_TIMEOUT_S:g})")
