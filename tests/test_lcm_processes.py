@@ -8,6 +8,7 @@ test process, against a real driver in lockstep (``_faulty_session``).
 import json
 import os
 from pathlib import Path
+import re
 import signal
 import socket
 import subprocess
@@ -44,11 +45,14 @@ def _url():
     return f"udpm://239.255.76.67:{_free_udp_port()}?ttl=0"
 
 
-def _scenario(tmp_path, duration_s):
-    source = (scenarios_dir() / "mixed_disturbance.yaml").read_text()
+def _scenario(tmp_path, duration_s, name="mixed_disturbance"):
+    """The shipped scenario ``name`` cut to ``duration_s`` (s), written into ``tmp_path``."""
+    source = (scenarios_dir() / f"{name}.yaml").read_text()
     demo = scenarios_dir() / "demos" / "approach.csv"
     source = source.replace("demonstration: demos/approach.csv", f"demonstration: {demo}")
-    source = source.replace("duration_s: 12.0", f"duration_s: {duration_s}")
+    source, count = re.subn(r"^duration_s: [0-9.]+", f"duration_s: {duration_s}", source,
+                            flags=re.MULTILINE)
+    assert count == 1
     path = tmp_path / "short.yaml"
     path.write_text(source)
     return path
@@ -76,23 +80,24 @@ def _kill(processes):
             process.wait(timeout=10)
 
 
-def test_lockstep_equals_the_in_process_trial(tmp_path):
-    """Lockstep over udpm reproduces ``dct-drake run`` (kinematic plant, 2.5 s)."""
+def _lockstep_run(tmp_path, scenario_path, *, plant, seed, method, duration_s=None):
+    """``dct-drake driver`` and ``control`` in lockstep over udpm beside the in-process trial
+    of the same scenario, method, seed and plant; returns (the driver's folder, the
+    in-process ``TrialResult``)."""
     from dct_drake.scenario import load_scenario
     from dct_drake.trial import simulate_trial
 
-    scenario_path = _scenario(tmp_path, 2.5)
     url, out = _url(), tmp_path / "driver"
     logs = [open(tmp_path / f"{name}.log", "w") for name in ("driver", "control")]
-    common = ["--lcm", url, "--plant", "kinematic", "--lockstep", "--startup-timeout", "120"]
+    common = ["--lcm", url, "--plant", plant, "--lockstep", "--startup-timeout", "120"]
     processes = []
     try:
-        processes.append(_spawn(["driver", scenario_path, *common, "--seed", "3", "--no-plots",
+        processes.append(_spawn(["driver", scenario_path, *common, "--seed", seed, "--no-plots",
                                  "--out", out], logs[0]))
-        processes.append(_spawn(["control", scenario_path, *common, "--method", "dct"],
+        processes.append(_spawn(["control", scenario_path, *common, "--method", method],
                                 logs[1]))
-        reference = simulate_trial(load_scenario(scenario_path), "dct", seed=3,
-                                   plant="kinematic")
+        reference = simulate_trial(load_scenario(scenario_path), method, seed=seed,
+                                   plant=plant)
         codes = _finish(processes, 400)
     finally:
         _kill(processes)
@@ -100,6 +105,12 @@ def test_lockstep_equals_the_in_process_trial(tmp_path):
             log.close()
     assert codes == [0, 0], (tmp_path / "driver.log").read_text()[-2000:] + (
         tmp_path / "control.log").read_text()[-2000:]
+    return out, reference
+
+
+def _assert_lockstep_equal(out, reference):
+    """The issue's tolerances (success equal, PE within 0.01 mm, Dur within a tick), and
+    every signal the driver logs equal to the bit."""
     metrics = json.loads((out / "metrics.json").read_text())
     m = reference.metrics
     assert metrics["success"] == m.success
@@ -107,10 +118,68 @@ def test_lockstep_equals_the_in_process_trial(tmp_path):
     assert metrics["settled"] == m.settled
     if m.settled:
         assert abs(metrics["duration_s"] - m.duration_s) <= PERIOD
+    assert metrics["position_error_mm"] == m.position_error_mm
     log = np.load(out / "log.npz")
-    np.testing.assert_allclose(log["robot_state"], reference.series["robot_state"], atol=1e-9)
+    for name, series in reference.series.items():
+        if name in log.files:
+            np.testing.assert_array_equal(log[name], series, err_msg=name)
     boundary = json.loads((out / "lcm.json").read_text())
     assert boundary["lockstep_timeouts"] == 0 and boundary["watchdog_trips"] == 0
+
+
+@pytest.mark.parametrize("plant", ["kinematic", "dynamic"])
+def test_lockstep_equals_the_in_process_trial(tmp_path, plant):
+    """Lockstep over udpm reproduces ``dct-drake run`` (2.5 s of the default scenario, seed
+    3): the dynamic arm's status is the state after the plant's step at the tick
+    (``lcm_bridge.status_timing``; before, the error differed by 0.008 mm)."""
+    out, reference = _lockstep_run(tmp_path, _scenario(tmp_path, 2.5), plant=plant, seed=3,
+                                   method="dct")
+    _assert_lockstep_equal(out, reference)
+    expected_delay = {"kinematic": 0.0, "dynamic": 1e-4}[plant]
+    assert json.loads((out / "lcm.json").read_text())["status_delay_s"] == expected_delay
+
+
+def test_lockstep_equals_the_in_process_trial_with_a_moving_obstacle(tmp_path):
+    """The driver sends the moving box's pose and twist every tick (``DCT_OBSTACLES``); the
+    controller's own clearance monitor gives dct's coupling and the safety layer what the
+    station's gives them in process (2 s of obstacle_moving_stop, dynamic plant: the box
+    slides in and stops on the approach, the coupling offset reaches its 150 mm bound)."""
+    out, reference = _lockstep_run(tmp_path, _scenario(tmp_path, 2.0, "obstacle_moving_stop"),
+                                   plant="dynamic", seed=0, method="dct")
+    _assert_lockstep_equal(out, reference)
+    coupling = reference.series["obstacle_coupling"]
+    assert np.linalg.norm(coupling[:, :3], axis=1).max() > 0.1  # m: the coupling acted
+    log = np.load(out / "log.npz")
+    np.testing.assert_array_equal(log["obstacle_clearance"],
+                                  reference.series["obstacle_clearance"])
+    done = [line for line in (tmp_path / "control.log").read_text().splitlines()
+            if line.startswith("control: done")]
+    assert done and "obstacles {'ACCEPTED': 200," in done[0], done
+
+
+def test_a_planner_runs_over_lcm_and_equals_the_in_process_trial_until_it_moves(tmp_path):
+    """``global-plan`` (a planned min-jerk trajectory, not the integral of a held velocity)
+    over LCM in lockstep (1 s, kinematic plant): every tick answered, the run to the bit the
+    in-process one while the planner holds the arm and at its first command; then the
+    driver integrates each tick's velocity where the plan's setpoint curves within the
+    tick, and the error stays within 2 mm of the in-process one (1.17 mm measured;
+    ``docs/hardware.md``, Left out)."""
+    out, reference = _lockstep_run(tmp_path, _scenario(tmp_path, 1.0), plant="kinematic",
+                                   seed=3, method="global-plan")
+    log = np.load(out / "log.npz")
+    t, v = reference.series["t"], reference.series["commanded_velocity"]
+    moving = np.flatnonzero(np.any(v != 0.0, axis=1))
+    assert len(moving) and 0.05 < t[moving[0]] < 0.5  # the plan's charged time, then motion
+    # The log's command at t_k is tick t_{k-1}'s: the arm moves from the tick before.
+    first = moving[0]
+    for name, end in (("robot_state", first), ("X_WE", first), ("commanded_velocity", first + 1)):
+        np.testing.assert_array_equal(log[name][:end], reference.series[name][:end],
+                                      err_msg=name)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["success"] == reference.metrics.success
+    assert abs(metrics["position_error_mm"] - reference.metrics.position_error_mm) <= 2.0
+    boundary = json.loads((out / "lcm.json").read_text())
+    assert boundary["commands"]["ACCEPTED"] == 100 and boundary["lockstep_timeouts"] == 0
 
 
 def _send(lcm, command_utime, v, *, nq=7):
@@ -271,3 +340,51 @@ def test_killing_the_controller_halts_the_arm_within_the_watchdog_timeout(tmp_pa
     assert after.sum() > 10 and np.all(v[after] == 0.0)
     boundary = json.loads((out / "lcm.json").read_text())
     assert boundary["watchdog_trips"] == 1
+
+
+def test_a_restarted_driver_is_followed_by_a_controller_that_starts_again(tmp_path):
+    """SIGKILL on the driver past 1.1 s of a 2 s lockstep run, then a new driver on the same
+    bus: its statuses start again at 0 (more than ``RESTART_GAP_S`` behind), the controller
+    re-initializes from the first (a fresh Context) and the new driver's trial is the
+    in-process one to the bit."""
+    from pydrake.lcm import DrakeLcm
+
+    from dct_drake.scenario import load_scenario
+    from dct_drake.trial import simulate_trial
+
+    scenario_path = _scenario(tmp_path, 2.0)
+    url = _url()
+    lcm = DrakeLcm(url)
+    latest = []
+    lcm.Subscribe(STATUS_CHANNEL, lambda data: latest.append(decode_status(data, nq=7).utime))
+    logs = [open(tmp_path / f"{name}.log", "w") for name in ("driver1", "control", "driver2")]
+    common = ["--lcm", url, "--plant", "kinematic", "--lockstep"]
+    processes = []
+    killed_at = None
+    try:
+        processes.append(_spawn(["driver", scenario_path, *common, "--seed", "3",
+                                 "--no-plots", "--out", tmp_path / "first"], logs[0]))
+        processes.append(_spawn(["control", scenario_path, *common, "--method", "dct"],
+                                logs[1]))
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and processes[0].poll() is None:
+            lcm.HandleSubscriptions(20)
+            if latest and from_utime(latest[-1]) >= 1.1:
+                processes[0].send_signal(signal.SIGKILL)
+                killed_at = from_utime(latest[-1])
+                break
+        processes[0].wait(timeout=10)
+        processes.append(_spawn(["driver", scenario_path, *common, "--seed", "3",
+                                 "--no-plots", "--out", tmp_path / "second"], logs[2]))
+        reference = simulate_trial(load_scenario(scenario_path), "dct", seed=3,
+                                   plant="kinematic")
+        codes = _finish(processes[1:], 400)
+    finally:
+        _kill(processes)
+        for log in logs:
+            log.close()
+    control_log = (tmp_path / "control.log").read_text()
+    assert killed_at is not None and codes == [0, 0], control_log[-2000:]
+    assert "control: the driver restarted; took its status of t = 0 s" in control_log
+    assert "restarts 1" in control_log
+    _assert_lockstep_equal(tmp_path / "second", reference)

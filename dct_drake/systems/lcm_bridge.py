@@ -12,24 +12,44 @@ the new command from its first sample after t_k. The boundary keeps those timing
 a lockstep run is the in-process trial:
 
 - the driver publishes at t_k, before the tick's updates, the detection its estimator
-  accepts at t_k (if new), then the arm status of t_k;
+  accepts at t_k (if new), then the arm status that a discrete-update controller reads at
+  t_k in process;
 - the controller takes the status ``PUBLISH_DELAY_S`` before its tick, the detection in an
   unrestricted update at the tick itself (as the station's estimator updates), and
   publishes its command ``PUBLISH_DELAY_S`` after the tick, tagged with the status's
   ``utime``;
-- the driver takes the command in an unrestricted update at t_k and latches it for the arm
-  in a discrete one, so the interpolator's samples after t_k see it, and one at t_k not.
+- the driver takes the command in an unrestricted update and latches it for the arm in a
+  discrete one, so that the arm's samples after t_k see it, and one at t_k not.
+
+Which arm state a discrete update reads at t_k depends on the arm (``status_timing``).
+The kinematic arm is a discrete system: the state of t_k, before the tick's updates, so
+the status goes out at the tick and the command is taken at the tick itself (an arm sample
+a rounding error after the tick, as k (1/300) s is for a third of the ticks, sees the new
+command in process too). Drake's discrete ``MultibodyPlant`` (the dynamic arm) with sampled
+output ports advances its state in the unrestricted updates, so a discrete-update
+controller reads the state one plant step on: the status is latched in a discrete update
+at the tick and published ``PUBLISH_DELAY_S`` later, and the command taken half an arm
+sample after the tick (the plant's samples lie on the ticks: the next one is a whole step
+after).
 """
 
 import numpy as np
 
 from pydrake.common.value import Value
+from pydrake.geometry import (
+    Box,
+    FramePoseVector,
+    GeometryFrame,
+    GeometryInstance,
+    ProximityProperties,
+)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
 from dct_drake.lcm_boundary import (
     COMMAND_CHANNEL,
     DETECTION_CHANNEL,
+    OBSTACLE_CHANNEL,
     RESTART_GAP_S,
     STATUS_CHANNEL,
     WATCHDOG_S,
@@ -37,11 +57,14 @@ from dct_drake.lcm_boundary import (
     CommandGate,
     Detection,
     JointCommand,
+    MovingObstacles,
     NewestFilter,
     decode_detection,
+    decode_obstacles,
     decode_status,
     encode_command,
     encode_detection,
+    encode_obstacles,
     encode_status,
     from_utime,
     to_utime,
@@ -61,6 +84,16 @@ COMMAND_STATUS = ("halted", "t_valid_s", "accepted", "refused", "ignored", "wron
 time (s) of the latest accepted command (-1 before one), commands accepted, refused (NaN,
 over the cap, malformed, late), ignored (not newer), messages on unknown channels, watchdog
 trips."""
+
+
+def status_timing(mode, plant):
+    """``(latch_status, command_offset_s)`` for the driver's ``StationSender`` and
+    ``CommandReceiver``: whether the arm (``robot.plant`` ``mode``, the work cell's
+    ``plant``) advances in the tick's unrestricted updates (Drake's discrete
+    ``MultibodyPlant`` with sampled output ports), and then the receiver's offset, half an
+    arm sample (s)."""
+    latch = mode == "dynamic" and plant.has_sampled_output_ports()
+    return latch, 0.5 * plant.time_step() if latch else 0.0
 
 
 def controller_poll_schedule(period_s):
@@ -95,33 +128,48 @@ class StationSender(LeafSystem):
         - detection
         output_ports: []
 
-    Every ``period_s`` (s), at the tick: on ``DETECTION_CHANNEL`` the ``detection``
+    Every ``period_s`` (s), at the tick, on ``DETECTION_CHANNEL`` the ``detection``
     (``systems.perception.AcceptedFrame``, or None) when it is not the one of the previous
-    tick (latched then), then on ``STATUS_CHANNEL`` ``robot_state`` ([q, v], rad, rad/s) with
-    the tick as ``utime``. A forced publish does the same (the driver repeats its first
-    publish until a controller answers).
+    tick, then on ``STATUS_CHANNEL`` ``robot_state`` ([q, v], rad, rad/s) with the tick as
+    ``utime``. With ``latch_status`` the status is instead latched in a discrete update at
+    the tick (after the tick's unrestricted updates: what a discrete-update controller reads
+    at the tick) and published ``PUBLISH_DELAY_S`` later. With ``obstacle_motions`` (the
+    moving boxes' ``TargetMotion``, in the scenario's order), each status is preceded by the
+    boxes' poses and twists at its tick on ``OBSTACLE_CHANNEL``, the poses the station's
+    ``MovingObstacleSource`` holds after the tick's update. A forced publish sends the status
+    (and the boxes) again (the driver repeats its first one until a controller answers).
     """
 
-    def __init__(self, *, lcm, nq, period_s):
+    def __init__(self, *, lcm, nq, period_s, latch_status=False, obstacle_motions=()):
         super().__init__()
         self._lcm = lcm
         self._nq = nq
+        self._obstacle_motions = list(obstacle_motions)
+        self._latch_status = bool(latch_status)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
         self._detection_port = self.DeclareAbstractInputPort("detection", Value[object](None))
         # The frame id of the detection at the previous tick (-1: none).
         self._frame_index = self.DeclareDiscreteState(np.array([-1.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._latch_frame)
-        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._publish)
-        self.DeclareForcedPublishEvent(self._publish)
+        # With latch_status: [t_k (s; -1 before the first tick), q, v] latched at the tick.
+        self._status_index = self.DeclareDiscreteState(np.concatenate([[-1.0],
+                                                                       np.zeros(2 * nq)]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._latch)
+        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._publish_detection)
+        self.DeclarePeriodicPublishEvent(
+            period_s, PUBLISH_DELAY_S if latch_status else 0.0, self._publish_status)
+        self.DeclareForcedPublishEvent(self._publish_status)
 
     def _frame_id(self, context):
         detection = self._detection_port.Eval(context)
         return -1 if detection is None else int(detection.frame_id)
 
-    def _latch_frame(self, context, state):
+    def _latch(self, context, state):
         state.get_mutable_vector(self._frame_index).SetAtIndex(0, float(self._frame_id(context)))
+        if self._latch_status:
+            state.get_mutable_vector(self._status_index).SetFromVector(np.concatenate(
+                [[context.get_time()], self._state_port.Eval(context)]))
 
-    def _publish(self, context):
+    def _publish_detection(self, context):
         frame_id = self._frame_id(context)
         previous = context.get_discrete_state(self._frame_index).GetAtIndex(0)
         if frame_id >= 0 and frame_id != previous:
@@ -130,9 +178,24 @@ class StationSender(LeafSystem):
                 utime=to_utime(frame.t_capture_s), frame_id=frame.frame_id,
                 p_WT=frame.X_WT.translation(), R_WT=frame.X_WT.rotation().matrix(),
                 p_WK=frame.p_WK)))
-        x = self._state_port.Eval(context)
+
+    def _publish_status(self, context):
+        if self._latch_status:
+            status = context.get_discrete_state(self._status_index).get_value()
+            t, x = status[0], status[1:]
+            if t < 0:
+                return
+        else:
+            t, x = context.get_time(), self._state_port.Eval(context)
+        if self._obstacle_motions:
+            poses = [motion.pose(t) for motion in self._obstacle_motions]
+            self._lcm.Publish(OBSTACLE_CHANNEL, encode_obstacles(MovingObstacles(
+                utime=to_utime(t), p_WO=[X.translation() for X in poses],
+                R_WO=[X.rotation().matrix() for X in poses],
+                v_WO=[motion.velocity(t) for motion in self._obstacle_motions],
+                w_WO=[motion.angular_velocity(t) for motion in self._obstacle_motions])))
         self._lcm.Publish(STATUS_CHANNEL, encode_status(ArmStatus(
-            utime=to_utime(context.get_time()), q=x[: self._nq], v=x[self._nq:])))
+            utime=to_utime(t), q=x[: self._nq], v=x[self._nq:])))
 
 
 class CommandReceiver(LeafSystem):
@@ -147,19 +210,21 @@ class CommandReceiver(LeafSystem):
         - command_status
         - command_counts
 
-    At every tick (``period_s``, s) and every arm sample (``sample_period_s``, s) it takes
-    the ``COMMAND_CHANNEL`` messages from ``inbox`` and offers them to its ``CommandGate``
-    (``nq`` joints, ``max_joint_speed`` rad/s, watchdog ``timeout_s`` s) in an unrestricted
-    update, then latches the gate's velocity in a discrete one: ``commanded_velocity``
-    (rad/s), the latest accepted command's, or zero once none was accepted for
-    ``timeout_s``; an arm sample at the same time still reads the previous one.
+    At every tick (``period_s``, s) and every arm sample (``sample_period_s``, s), both
+    ``offset_s`` later (0, or half an arm sample when the status is published after the
+    tick), it takes the ``COMMAND_CHANNEL`` messages from ``inbox`` and offers them to its
+    ``CommandGate`` (``nq`` joints, ``max_joint_speed`` rad/s, watchdog ``timeout_s`` s) in
+    an unrestricted update, then latches the gate's velocity in a discrete one:
+    ``commanded_velocity`` (rad/s), the latest accepted command's, or zero once none was
+    accepted for ``timeout_s``; an arm sample at the same time still reads the previous
+    one.
     ``command`` is ``[commanded_velocity, q of the latest accepted command (rad, NaN before
     one), accepted commands]`` for the ``JointSetpoint``. ``command_status`` is
     ``COMMAND_STATUS``; ``command_counts`` is ``{MessageReason name: messages}``.
     """
 
     def __init__(self, *, inbox, nq, max_joint_speed, period_s, sample_period_s,
-                 timeout_s=WATCHDOG_S):
+                 timeout_s=WATCHDOG_S, offset_s=0.0):
         super().__init__()
         self._inbox = inbox
         self._make_gate = lambda: CommandGate(nq=nq, max_joint_speed=max_joint_speed,
@@ -170,9 +235,12 @@ class CommandReceiver(LeafSystem):
         self._command_index = self.DeclareDiscreteState(np.concatenate(
             [np.zeros(nq), np.full(nq, np.nan), [0.0]]))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._reset)
+        if not 0.0 <= offset_s < sample_period_s:
+            raise ValueError(f"CommandReceiver: offset_s ({offset_s:g} s) must be in "
+                             f"[0, sample_period_s = {sample_period_s:g} s)")
         for period in dict.fromkeys((period_s, sample_period_s)):
-            self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
-            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._latch)
+            self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset_s, self._update)
+            self.DeclarePeriodicDiscreteUpdateEvent(period, offset_s, self._latch)
         ticket = {self.abstract_state_ticket(self._gate_index)}
         self.DeclareVectorOutputPort(
             "commanded_velocity", nq, self._calc_velocity,
@@ -430,6 +498,113 @@ class DetectionReceiver(LeafSystem):
         since = context.get_time() - from_utime(latest.utime)
         output.SetAtIndex(0, lost_velocity_scale(since, lost_timeout_s=self._lost_timeout_s,
                                                  ramp_s=self._ramp_s))
+
+    def _calc_counts(self, context, output):
+        output.set_value(dict(self.filter(context).counts))
+
+
+class ObstacleReceiver(LeafSystem):
+    """The controller's moving obstacles from the received ``lcmt_dct_obstacles``: what the
+    station's ``MovingObstacleSource`` gives an in-process controller, and the boxes'
+    twists.
+
+    .. pydrake_system::
+
+        name: ObstacleReceiver
+        output_ports:
+        - geometry_pose
+        - X_WO
+        - moving_twists
+        - obstacle_counts
+
+    Registers one geometry frame per box of ``sizes`` (m; the scenario's moving obstacles,
+    named ``names``) with ``scene_graph``, a box with the proximity role, and takes the
+    ``OBSTACLE_CHANNEL`` messages from ``inbox`` at every tick (``period_s``, s) in an
+    unrestricted update, as the station's source samples its boxes, holding the newest valid
+    one. ``geometry_pose`` places the boxes in ``scene_graph``; ``X_WO`` is their poses, 12
+    numbers each (``sensing.pose_to_vector``); ``moving_twists`` is ``[v_WO, w_WO, p_WO]``
+    of each box (m/s, rad/s, m; the ``ObstacleClearanceMonitor``'s input). Before the first
+    message the boxes are at ``initial_poses`` (``RigidTransform``, as written in the
+    scenario) at rest. ``take_pending`` takes the pending messages from outside a simulation
+    (the first one, with the first status).
+    """
+
+    def __init__(self, *, inbox, scene_graph, names, sizes, initial_poses, period_s):
+        super().__init__()
+        self._inbox = inbox
+        self._source_id = scene_graph.RegisterSource("received_obstacles")
+        self._frames = []
+        self._geometry_ids = []
+        for name, size in zip(names, sizes):
+            frame_id = scene_graph.RegisterFrame(self._source_id, GeometryFrame(name))
+            geometry = GeometryInstance(RigidTransform(), Box(*size), name)
+            geometry.set_proximity_properties(ProximityProperties())
+            self._geometry_ids.append(
+                scene_graph.RegisterGeometry(self._source_id, frame_id, geometry))
+            self._frames.append(frame_id)
+        n = len(self._frames)
+        self._initial = MovingObstacles(
+            utime=-1, p_WO=np.array([X.translation() for X in initial_poses]).reshape(n, 3),
+            R_WO=np.array([X.rotation().matrix() for X in initial_poses]).reshape(n, 3, 3),
+            v_WO=np.zeros((n, 3)), w_WO=np.zeros((n, 3)))
+        self._make_filter = lambda: NewestFilter(
+            lambda data: decode_obstacles(data, num_obstacles=n), restart_gap_s=RESTART_GAP_S)
+        self._index = self.DeclareAbstractState(Value[object](Shared(self._make_filter())))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
+        ticket = {self.abstract_state_ticket(self._index)}
+        self.DeclareAbstractOutputPort("geometry_pose", lambda: Value(FramePoseVector()),
+                                       self._calc_geometry_pose, prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("X_WO", 12 * n, self._calc_poses,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("moving_twists", 9 * n, self._calc_twists,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareAbstractOutputPort("obstacle_counts", lambda: Value[object]({}),
+                                       self._calc_counts, prerequisites_of_calc=ticket)
+
+    @property
+    def source_id(self):
+        return self._source_id
+
+    @property
+    def geometry_ids(self):
+        """The boxes' geometries, in the order of ``sizes``."""
+        return list(self._geometry_ids)
+
+    def filter(self, context):
+        """The ``NewestFilter`` in ``context``."""
+        return context.get_abstract_state(self._index).get_value().value
+
+    def _update(self, context, state):
+        state.get_mutable_abstract_state(self._index).set_value(
+            _take(self._inbox, OBSTACLE_CHANNEL, self.filter(context)))
+
+    def take_pending(self, context):
+        """Takes the pending messages into ``context`` (this system's) at once."""
+        context.get_mutable_abstract_state(self._index).set_value(
+            _take(self._inbox, OBSTACLE_CHANNEL, self.filter(context)))
+
+    def _latest(self, context):
+        latest = self.filter(context).latest
+        return self._initial if latest is None else latest
+
+    def _poses(self, context):
+        latest = self._latest(context)
+        return [RigidTransform(RotationMatrix(R), p) for p, R in zip(latest.p_WO, latest.R_WO)]
+
+    def _calc_geometry_pose(self, context, output):
+        poses = FramePoseVector()
+        for frame_id, X_WO in zip(self._frames, self._poses(context)):
+            poses.set_value(frame_id, X_WO)
+        output.set_value(poses)
+
+    def _calc_poses(self, context, output):
+        output.SetFromVector(np.concatenate(
+            [pose_to_vector(X_WO) for X_WO in self._poses(context)]))
+
+    def _calc_twists(self, context, output):
+        latest = self._latest(context)
+        output.SetFromVector(np.concatenate([latest.v_WO, latest.w_WO, latest.p_WO],
+                                            axis=1).ravel())
 
     def _calc_counts(self, context, output):
         output.set_value(dict(self.filter(context).counts))
