@@ -29,6 +29,8 @@ BASE_METRICS = frozenset({
     "overshoot_passes", "disturbance_end_s", "collision", "target_lost",
     "max_joint_speed_rad_s", "max_measured_joint_speed_rad_s", "realtime_factor",
     "sim_duration_s", "position_tolerance_m", "orientation_tolerance", "overshoot_band_m",
+    # The trial's settings echoed in its record, not outcomes.
+    "grasp_hold_s", "exit_cause_window_s", "metrics_version",
 })
 """The metric columns Table I has always had in its records; those it does not show stay in
 results.csv only. Any other metric column present in the rows is an extra column of Table I."""
