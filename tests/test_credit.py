@@ -83,3 +83,29 @@ def test_the_command_reads_two_results_files(tmp_path, capsys):
     assert main(["results", "credit", str(tmp_path / "raw.csv"),
                  str(tmp_path / "raw.csv")]) == 2
     assert "estimator raw" in capsys.readouterr().err
+
+
+def test_our_own_variants_are_not_the_best_baseline_and_the_command_leaves_out_other_methods(
+        tmp_path, capsys):
+    import argparse
+
+    from dct_drake.results.credit import credit_main
+    from dct_drake.sweep.store import write_results_csv
+
+    filtered, raw = _runs()
+    # dct-keypoint (ours, category "ours") is the fastest; dct-paper reads the raw goal even
+    # in the filtered run, as in a Table I run.
+    for scenario in ("a", "b", "c"):
+        for attempt in (0, 1):
+            filtered += [_row("dct-keypoint", scenario, attempt, "filtered", duration_s=3.0),
+                         _row("dct-paper", scenario, attempt, "raw", duration_s=7.0)]
+            raw.append(_row("dct-keypoint", scenario, attempt, "raw", duration_s=3.0))
+    text = format_credit_table(filtered, [r for r in raw], n_boot=200,
+                               methods=["dct", "dct-keypoint", "pbvs", "ibvs"])
+    assert "best filtered baseline (pbvs:" in text
+    write_results_csv(tmp_path / "filtered.csv", filtered)
+    write_results_csv(tmp_path / "raw.csv", raw)
+    args = argparse.Namespace(filtered=tmp_path / "filtered.csv", raw=tmp_path / "raw.csv",
+                              methods="dct,pbvs,ibvs", ours="dct", out=None)
+    assert credit_main(args) == 0, capsys.readouterr().err
+    assert "dct-paper" not in capsys.readouterr().out

@@ -14,6 +14,7 @@ are renamed ``"<method> (raw)"`` so both fit one table.
 
 import math
 
+from dct_drake.methods import METHOD_CATEGORIES
 from dct_drake.sweep.statistics import mcnemar_exact, paired_difference, succeeded
 from dct_drake.sweep.tables import PAIRED_COLUMNS, PairedColumn, _paired_cell
 
@@ -67,6 +68,9 @@ def format_credit_table(filtered, raw, *, methods, ours="dct", metrics=CREDIT_ME
                         n_boot=10000, seed=0):
     """The credit table (markdown) of the two runs' rows for ``methods``; ``ours`` is
     compared with the best of the other methods on the filtered goal."""
+    # The rows of ``methods`` only: a Table I run also holds dct-paper, on the raw goal.
+    filtered = [row for row in filtered if row["method"] in methods]
+    raw = [row for row in raw if row["method"] in methods]
     rows = credit_rows(filtered, raw)
     headers = [PAIRED_COLUMNS.get(m, PairedColumn(header=m, name=m)).header for m in metrics]
     head = ["| Method | Against | " + " | ".join(headers) + " | b / c | McNemar p |",
@@ -76,7 +80,9 @@ def format_credit_table(filtered, raw, *, methods, ours="dct", metrics=CREDIT_ME
         if any(r["method"] == method for r in filtered) and any(
                 r["method"] == method for r in raw):
             lines.append(_row(rows, method, method + RAW_SUFFIX, metrics, n_boot, seed))
-    baselines = [m for m in methods if m != ours]
+    # Our own variants (category "ours ...") are not baselines.
+    baselines = [m for m in methods
+                 if m != ours and not METHOD_CATEGORIES.get(m, "").startswith("ours")]
     best = best_baseline(filtered, candidates=baselines)
     lines += ["", f"What {ours} buys over the best filtered baseline ({best}: the highest SR, "
               "then the shorter mean Dur. of its successes):", ""] + head
