@@ -121,7 +121,6 @@ class ConstraintPointSelectorSystem(LeafSystem):
             prerequisites_of_calc={
                 self.input_port_ticket(self._trajectory_port.get_index()),
                 self.discrete_state_ticket(self._state_index),
-                self.discrete_state_ticket(self._faster_index),
             },
         )
 
