@@ -1133,6 +1133,8 @@ SCENARIO_RANGES = [
           doc="[eta_min, 10]", why="the slowest time scale the choice may take"),
     Bound("dct_tracker.joint_speed_margin", 0.0, 1.0, lo_open=True,
           why="the fraction of the joint cap the time scaling plans for"),
+    Bound("dct_tracker.eta_hold_ticks", 0, 1000, "ticks", integer=True,
+          why="0: a faster eta at once, as the per-tick choice says"),
     Bound("dct_tracker.max_lag_m", 0.0, 1.0, "m", lo_open=True,
           why="lag beyond which the time scaling only slows down"),
     Bound("dct_tracker.rotation_weight", 0.0, 10.0, "m/rad",
