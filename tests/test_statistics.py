@@ -295,3 +295,25 @@ def test_tables_say_the_split_and_refuse_mixed_splits(tmp_path, capsys):
     assert tables_main([str(path), "--split", "test"]) == 0
     out = capsys.readouterr().out
     assert "Split: **test**" in out and "| best | other | 1 | 1 |" in out
+
+
+def test_headline_table_gives_sr_with_a_scenario_clustered_interval_and_the_essentials():
+    from dct_drake.sweep.tables import format_headline_table
+
+    # m: every trial of s0 and s1 succeeds, none of s2 or s3 (SR 50 %; resampling scenarios,
+    # the interval spans nearly all of [0, 100]); r: every trial, 2 exits each.
+    rows = []
+    for i, scenario in enumerate(("s0", "s1", "s2", "s3")):
+        for attempt in range(5):
+            rows.append(_row("m", scenario, attempt, success=i < 2, duration_s=4.0, pe=1.0,
+                             exits=1))
+            rows.append(_row("r", scenario, attempt, duration_s=6.0, pe=3.0, exits=2))
+    lines = format_headline_table(rows, n_boot=2000)
+    (m,) = [line for line in lines if line.startswith("| m |")]
+    (r,) = [line for line in lines if line.startswith("| r |")]
+    low, high = (int(x) for x in m.split("|")[2].split("[")[1].rstrip("] ").split(","))
+    assert m.split("|")[2].strip().startswith("50 [")
+    assert low <= 10 and high >= 90  # 4 scenarios: all-or-nothing clusters
+    assert "| 4.0 ± 0.0 | 1.0 ± 0.0 |" in m and "| 1.00 |" in m
+    assert r.split("|")[2].strip() == "100 [100, 100]" and "| 2.00 |" in r
+    assert "20 trials per method" in lines[-1]

@@ -66,6 +66,8 @@ def _tables(args):
         argv += ["--reference", args.reference]
     if args.split:
         argv += ["--split", args.split]
+    if args.headline:
+        argv.append("--headline")
     return tables_main(argv)
 
 
@@ -164,6 +166,8 @@ def add_results_commands(commands):
                         help="add the ablation table and the paired differences against METHOD")
     tables.add_argument("--split", choices=SPLITS, default=None,
                         help="the rows of this seed split only (default: all, of one split)")
+    tables.add_argument("--headline", action="store_true",
+                        help="only Table I's essentials (a README's table)")
     tables.set_defaults(func=_tables)
 
     report = tools.add_parser(

@@ -13,7 +13,8 @@ import sys
 from dct_drake.sweep.split import DEV, SPLIT_HELP, SPLITS, TEST_SEED_OFFSET, split_of
 from dct_drake.sweep.statistics import (
     EXTRA_HEADERS, HIGHER_IS_BETTER, PAIRED_METRICS, compare_to_reference, extra_metrics,
-    first_on, mcnemar_exact, paired_difference, split_of_rows, success_by_category, summarize)
+    cluster_bootstrap_means, first_on, mcnemar_exact, metric_value, paired_difference,
+    percentile_interval, split_of_rows, success_by_category, summarize)
 
 
 @dc.dataclass(frozen=True, kw_only=True)
@@ -102,6 +103,34 @@ def format_table_one(rows, *, methods=None):
     if errors:
         lines += ["", f"{errors} trial(s) raised; see the error column of results.csv."]
     return lines, [s.method for s in summaries]
+
+
+def format_headline_table(rows, *, methods=None, n_boot=10000, seed=0):
+    """Markdown lines of Table I's essentials, for a README: per method SR with its 95 %
+    scenario-clustered bootstrap interval (``n_boot`` resamples), Dur. and PE over the
+    successes, the tracking error, the controller-caused band exits and OS/OC (per trial that
+    ran). The full table and the paired differences are ``format_tables``'s."""
+    summaries = summarize(rows, methods=methods)
+    lines = ["| Method | SR (%) [95 %] | Dur. (s) | PE (mm) | Track. err. (mm) | "
+             "Exits (ctrl.) | OS/OC |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
+    for s in summaries:
+        mine = [row for row in rows if row["method"] == s.method]
+        low, high = percentile_interval(cluster_bootstrap_means(
+            [metric_value(row, "success") for row in mine], [row["scenario"] for row in mine],
+            n_boot=n_boot, seed=seed), 0.95)
+        lines.append(
+            f"| {s.method} | {100 * s.success_rate:.0f} [{100 * low:.0f}, {100 * high:.0f}] "
+            f"| {_pm(s.duration_mean_s, s.duration_sd_s, 1)} "
+            f"| {_pm(s.position_error_mean_mm, s.position_error_sd_mm, 1)} "
+            f"| {_number(s.extras.get('tracking_error_mm', math.nan), 1)} "
+            f"| {_number(s.extras.get('band_exits_controller', math.nan), 2)} "
+            f"| {_number(s.overshoot_oscillation_mean, 1)} |")
+    lines += ["", f"{summaries[0].attempts if summaries else 0} trials per method "
+              "(scenarios x attempts). SR's interval resamples scenarios (attempts of one "
+              "scenario are correlated). Dur. and PE: mean ± sd over the successful trials; "
+              "the exits and OS/OC: mean per trial."]
+    return lines
 
 
 def format_category_table(rows, *, methods):
@@ -252,6 +281,8 @@ def tables_main(argv=None):
     parser.add_argument("--split", choices=SPLITS, default=None,
                         help="tabulate the rows of this split only (default: all rows, which "
                         "must be of one split); " + SPLIT_HELP)
+    parser.add_argument("--headline", action="store_true",
+                        help="only Table I's essentials (a README's table)")
     args = parser.parse_args(argv)
     from dct_drake.sweep.store import read_results_csv
 
@@ -264,7 +295,11 @@ def tables_main(argv=None):
         rows = [row for row in rows if split_of(row) == args.split]
     methods = None if args.methods is None else [m.strip() for m in args.methods.split(",")]
     try:
-        text = format_tables(rows, methods=methods, reference=args.reference)
+        if args.headline:
+            text = "\n".join([split_line(rows), "", *format_headline_table(
+                rows, methods=methods)]) + "\n"
+        else:
+            text = format_tables(rows, methods=methods, reference=args.reference)
     except ValueError as e:
         print(f"{args.results}: {e}", file=sys.stderr)
         return 2
