@@ -91,9 +91,19 @@ def test_baseline_specific_claims_compare_that_baseline_with_ours():
                            "band_exits_controller": lambda i, a: 2 + a},
                   "global-plan": {"duration_s": _spread(7.0, 0.1),
                                   "tracking_error_max_mm": lambda i, a: 12.0 if a == 0 else 6.0}})
-    assert _verdict(rows, "RTMPose4VSG").status == sc.CONFIRMED
-    v = _verdict(rows, "The OMPL planners")
-    assert v.status == sc.CONFIRMED and "above 10 mm: 4/12" in v.evidence
+    assert _verdict(rows, "RTMPose4VSG (our `ibvs`) responds faster").status == sc.CONFIRMED
+    assert _verdict(rows, "RTMPose4VSG (our `ibvs`) oscillates more than ours: more band"
+                    ).status == sc.CONFIRMED
+    # Whole-trial OS/OC is the same (1) for both: no difference to show.
+    assert _verdict(rows, "RTMPose4VSG (our `ibvs`) oscillates more than ours: more overshoot"
+                    ).status == sc.NOT_SHOWN
+    assert _verdict(rows, "The OMPL planners (our `global-plan`) respond more slowly"
+                    ).status == sc.CONFIRMED
+    # global-plan's peak error is 12 mm in attempt 0 of each scenario, 6 mm in the two others;
+    # ours 8 mm in each: the same mean, though 4 of its trials peak above 10 mm and none of ours.
+    v = _verdict(rows, "The OMPL planners (our `global-plan`) have larger errors")
+    assert v.status == sc.NOT_SHOWN
+    assert "+0.00 [+0.00, +0.00] mm" in v.evidence and "global-plan 4/12, dct 0/12" in v.evidence
     # predictive is absent from this table.
     assert _verdict(rows, "TSCTO").status == sc.UNTESTABLE
 

@@ -36,9 +36,11 @@ LARGE_ERROR_MM = 10.0
 """The paper says some of the OMPL planners' errors exceed this while tracking."""
 
 _UNITS = {"duration_s": "s", "position_error_mm": "mm", "band_exits_controller": "",
-          "overshoot_oscillation": "", "success": "pp", "tracking_error_mm": "mm"}
+          "overshoot_oscillation": "", "success": "pp", "tracking_error_mm": "mm",
+          "tracking_error_max_mm": "mm"}
 _NAMES = {"duration_s": "Dur.", "position_error_mm": "PE", "band_exits_controller": "exits (ctrl.)",
-          "overshoot_oscillation": "OS/OC", "success": "SR", "tracking_error_mm": "track. err."}
+          "overshoot_oscillation": "OS/OC", "success": "SR", "tracking_error_mm": "track. err.",
+          "tracking_error_max_mm": "peak track. err."}
 
 
 @dc.dataclass(frozen=True, kw_only=True)
@@ -150,27 +152,29 @@ def _paper_accuracy(rows, n_boot):
         f"(the paper: {PAPER_PE_MM:.1f} mm)"))
 
 
-def _fast_but_oscillating(rows, n_boot):
-    return _pairwise(rows, [("ibvs", OURS, "duration_s", True),
-                            ("ibvs", OURS, "band_exits_controller", False)], n_boot)
+def _baseline_against_ours(baseline, metric, baseline_better):
+    """A claim about one baseline against ours on one metric."""
+    def judge(rows, n_boot):
+        return _pairwise(rows, [(baseline, OURS, metric, baseline_better)], n_boot)
+    return judge
 
 
-def _overshoots(rows, n_boot):
-    return _pairwise(rows, [("predictive", OURS, "band_exits_controller", False)], n_boot)
+def _count_above(rows, method, metric, threshold):
+    mine = [row for row in rows if row["method"] == method and not row["error"]]
+    return sum(1 for row in mine if (row.get(metric) or 0.0) > threshold), len(mine)
 
 
-def _slow_with_large_errors(rows, n_boot):
-    verdict = _pairwise(rows, [("global-plan", OURS, "duration_s", False)], n_boot)
-    if verdict.status == UNTESTABLE or not _has_metric(rows, "tracking_error_max_mm"):
+def _larger_peak_errors(rows, n_boot):
+    verdict = _pairwise(rows, [("global-plan", OURS, "tracking_error_max_mm", False)], n_boot)
+    if verdict.status == UNTESTABLE:
         return verdict
-    mine = [row for row in rows if row["method"] == "global-plan" and not row["error"]]
-    large = sum(1 for row in mine
-                if (row.get("tracking_error_max_mm") or 0.0) > LARGE_ERROR_MM)
-    if not large and verdict.status == CONFIRMED:
-        verdict = dc.replace(verdict, status=NOT_SHOWN)
+    counts = []
+    for method in ("global-plan", OURS):
+        above, ran = _count_above(rows, method, "tracking_error_max_mm", LARGE_ERROR_MM)
+        counts.append(f"{method} {above}/{ran}")
     return Verdict(status=verdict.status, evidence=(
-        f"{verdict.evidence}; global-plan trials with a tracking error above "
-        f"{LARGE_ERROR_MM:.0f} mm: {large}/{len(mine)}"))
+        f"{verdict.evidence}; trials whose tracking error peaked above "
+        f"{LARGE_ERROR_MM:.0f} mm: {', '.join(counts)}"))
 
 
 def _obstacle_avoidance(rows, n_boot):
@@ -214,12 +218,24 @@ CLAIMS = (
           judge=_success_over_every_baseline),
     Claim(text="Tracking accuracy of 4 mm", source="results; Table I",
           judge=_paper_accuracy),
-    Claim(text="RTMPose4VSG (our `ibvs`) responds faster but oscillates more", source="results",
-          judge=_fast_but_oscillating),
-    Claim(text="TSCTO (our `predictive`) overshoots", source="results; Table I",
-          judge=_overshoots),
-    Claim(text="The OMPL planners (our `global-plan`) respond slowly, some errors above 10 mm",
-          source="results", judge=_slow_with_large_errors),
+    Claim(text="RTMPose4VSG (our `ibvs`) responds faster than ours", source="results",
+          judge=_baseline_against_ours("ibvs", "duration_s", True)),
+    Claim(text="RTMPose4VSG (our `ibvs`) oscillates more than ours: more band exits caused by "
+          "the controller", source="results",
+          judge=_baseline_against_ours("ibvs", "band_exits_controller", False)),
+    Claim(text="RTMPose4VSG (our `ibvs`) oscillates more than ours: more overshoot and "
+          "oscillation events over the whole trial", source="results",
+          judge=_baseline_against_ours("ibvs", "overshoot_oscillation", False)),
+    Claim(text="TSCTO (our `predictive`) overshoots more than ours: band exits caused by the "
+          "controller", source="results; Table I",
+          judge=_baseline_against_ours("predictive", "band_exits_controller", False)),
+    Claim(text="TSCTO (our `predictive`) overshoots more than ours: overshoot and oscillation "
+          "events over the whole trial", source="results; Table I",
+          judge=_baseline_against_ours("predictive", "overshoot_oscillation", False)),
+    Claim(text="The OMPL planners (our `global-plan`) respond more slowly than ours",
+          source="results", judge=_baseline_against_ours("global-plan", "duration_s", False)),
+    Claim(text="The OMPL planners (our `global-plan`) have larger errors while tracking, some "
+          "above 10 mm", source="results", judge=_larger_peak_errors),
     Claim(text="Dynamic obstacle avoidance", source="abstract; ablation",
           judge=_obstacle_avoidance, obstacles=True),
     Claim(text="Table I's absolute numbers (Dur. 7.0 s, PE 4.0 mm, SR 87 %, OS/OC 0)",
