@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Table I on the test split, run once: every method on the shared goal estimate (dct-paper on
+# the paper's raw goal), the paper's 20 scenarios, the kinematic arm, 2 workers; the same
+# trials with every method on the raw goal (the credit table); then the tables, the paired
+# differences against dct, the settling bounds and the scorecard. ATTEMPTS (default 5, the
+# attempts run so far) per scenario; PROFILES (default: the learned-keypoint detector, the
+# one run so far) the detector profiles. A re-run resumes from the trials under out/.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+here=experiments/table1-test
+attempts=${ATTEMPTS:-5}
+methods=dct,dct-paper,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
+raw_methods=dct,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
+tables=()
+for profile in ${PROFILES:-learned_keypoints}; do
+  out=out/table1_test_$profile
+  dest=$here/$profile
+  mkdir -p "$dest"
+  dct-drake bench --split test --attempts "$attempts" --workers 2 --profile "$profile" \
+    --methods "$methods" --out "$out"
+  dct-drake bench --split test --attempts "$attempts" --workers 2 --profile "$profile" \
+    --estimator raw --methods "$raw_methods" --out "${out}_raw"
+  cp "$out/results.csv" "$out/error_vs_time.png" "$out/paths_3d.png" \
+    "$out/success_by_category.png" "$dest/"
+  cp "${out}_raw/results.csv" "$dest/results_raw.csv"
+  dct-drake results tables "$dest/results.csv" --reference dct > "$dest/table.md"
+  dct-drake results tables "$dest/results.csv" --headline > "$dest/headline.md"
+  dct-drake results bounds "$dest/results.csv" --csv "$dest/settling_bounds.csv" \
+    > "$dest/settling_bounds.txt"
+  dct-drake results credit "$dest/results.csv" "$dest/results_raw.csv" \
+    --methods "$raw_methods" --out "$dest/credit.md"
+  tables+=(--table "$profile=$dest/results.csv")
+done
+dct-drake results scorecard "${tables[@]}" --out "$here/scorecard.md"
