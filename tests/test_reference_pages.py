@@ -133,3 +133,25 @@ def test_the_readme_links_lead_to_files_that_exist():
     assert any(link.startswith("docs/") for link in local)
     for link in local:
         assert (REPO / link.split("#")[0]).exists(), link
+
+
+def test_the_readme_table_is_the_test_records_headline_table():
+    """The README's results table says what the record's generated ``headline.md`` says
+    (``dct-drake results tables RESULTS --headline``), row for row."""
+    record = REPO / "experiments" / "table1-test" / "learned_keypoints" / "headline.md"
+
+    def rows(text, *, readme):
+        found = {}
+        for line in text.splitlines():
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if len(cells) != 7 or not cells[0] or cells[0].startswith(("Method", "---")):
+                continue
+            name = cells[0].split("`")[1] if readme else cells[0]
+            found[name] = cells[1:]
+        return found
+
+    readme = rows((REPO / "README.md").read_text(), readme=True)
+    generated = rows(record.read_text(), readme=False)
+    assert readme and set(readme) <= set(generated)
+    for method, cells in readme.items():
+        assert cells == generated[method], method
