@@ -55,24 +55,26 @@ def test_a_second_sweep_on_a_locked_folder_is_refused(tmp_path):
         pass
 
 
-@pytest.mark.closed_loop
-def test_ctrl_c_keeps_what_finished_and_a_busy_out_is_refused(tmp_path, capsys):
+def test_a_bench_on_a_busy_out_is_refused_in_one_line_and_the_holder_is_unharmed(tmp_path,
+                                                                                  capsys):
     out = tmp_path / "out"
-    lock = out / ".lock"
-
-    def locked_by_first():
-        return lock.is_file() and lock.read_text().strip() == str(first.pid)
-
-    # The second bench runs in this process (its modules loaded already: it answers in well
-    # under a second) as soon as the first holds the folder, and the Ctrl-C comes as soon as
-    # the first trial is stored, so neither races the trials (one worker: about 20 s).
-    first = _start(out, tmp_path, "--workers", "1")
-    try:
-        assert _wait_for(locked_by_first, 240), first.stderr.read()
+    with locked_out_dir(out):  # This process is the running sweep.
         assert _bench([*BENCH[3:], "--out", str(out)]) == 2
         refused = capsys.readouterr().err
         assert "is in use by a running sweep" in refused and "Traceback" not in refused
-        assert _wait_for(lambda: len(_records(out)) >= 1, 240), first.stderr.read()
+        assert (out / ".lock").read_text().strip() == str(os.getpid())
+    assert not _records(out)
+
+
+@pytest.mark.closed_loop
+def test_ctrl_c_keeps_what_finished_exits_130_and_a_resume_completes(tmp_path):
+    out = tmp_path / "out"
+    # The Ctrl-C comes as soon as the first trial is stored (polled every 20 ms): 7 trials,
+    # about 15 s on one worker, are left, so it cannot come after the bench ended.
+    first = _start(out, tmp_path, "--workers", "1")
+    try:
+        assert _wait_for(lambda: len(_records(out)) >= 1, 240, poll_s=0.02), \
+            first.stderr.read()
         os.killpg(first.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group.
         _, err = first.communicate(timeout=60)
     finally:
