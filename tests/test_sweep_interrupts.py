@@ -31,10 +31,17 @@ def _records(out):
     return sorted(Path(out).glob("trials/*/*/*.json"))
 
 
+def _terminal_signals():
+    """In the child before exec: SIGINT as a terminal's foreground job has it. A process
+    started from a script's background job (or a test runner's worker) inherits SIGINT
+    ignored, and Python then leaves Ctrl-C ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(out, cwd, *extra):
     return subprocess.Popen([sys.executable, *BENCH, "--out", str(out), *extra], cwd=cwd,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_terminal_signals)
 
 
 def _wait_for(predicate, timeout_s, poll_s=0.2):
