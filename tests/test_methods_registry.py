@@ -22,6 +22,7 @@ from dct_drake.methods import (
     PAPER_METHODS,
     MethodError,
     MethodSpec,
+    is_baseline,
     make_controller,
     method_source,
     method_spec,
@@ -115,6 +116,18 @@ def test_every_spec_resolves_and_has_a_category():
         assert method_spec(name) is spec and method_source(name) == name
     assert sweep.METHOD_CATEGORIES is METHOD_CATEGORIES
     assert sweep.PAPER_METHODS is PAPER_METHODS
+
+
+def test_is_baseline_excludes_ours_and_its_ablations_only():
+    baselines = [name for name in METHODS if is_baseline(name)]
+    assert {"ibvs", "pbvs", "pbvs-ff", "predictive", "global-plan"} <= set(baselines)
+    for name in baselines:
+        assert not METHOD_CATEGORIES[name].startswith("ours"), name
+        assert METHOD_CATEGORIES[name] != "ablation", name
+    for name in ("dct", "dct-keypoint", "dct-paper", "dct-no-filter", "dct-fixed-eta"):
+        assert not is_baseline(name), name
+    # A controller from outside the package (category "other") is compared against ours.
+    assert is_baseline("some_package.module:factory")
 
 
 @pytest.mark.parametrize("file", ["mixed_disturbance.yaml", "obstacle_moving_stop.yaml"])

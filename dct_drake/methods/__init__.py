@@ -33,6 +33,7 @@ from dct_drake.methods.registry import (
     PAPER_METHODS,
     MethodError,
     MethodSpec,
+    is_baseline,
     make_controller,
     method_source,
     method_spec,
@@ -55,6 +56,6 @@ class MethodInputs:
 
 __all__ = [
     "ENTRY_POINT_GROUP", "METHOD_CATEGORIES", "METHODS", "PAPER_METHODS", "MethodError",
-    "MethodInputs", "MethodSpec", "make_controller", "method_source", "method_spec",
+    "MethodInputs", "MethodSpec", "is_baseline", "make_controller", "method_source", "method_spec",
     "register",
 ]

@@ -397,3 +397,11 @@ class _RegistryView(collections.abc.Mapping):
 METHODS = _RegistryView(lambda spec: spec, "name -> MethodSpec of every method found by name.")
 METHOD_CATEGORIES = _RegistryView(
     lambda spec: spec.category, "Table I's \"Cat.\" column: name -> category, per method.")
+
+
+def is_baseline(method):
+    """True for a method ours is compared against: any method (registered, or from outside
+    the package) whose category is neither ours (``ours``, ``ours (paper's version)``) nor an
+    ablation of ours."""
+    category = METHOD_CATEGORIES.get(method, OTHER)
+    return not category.startswith("ours") and category != "ablation"

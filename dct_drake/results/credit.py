@@ -14,7 +14,7 @@ are renamed ``"<method> (raw)"`` so both fit one table.
 
 import math
 
-from dct_drake.methods import METHOD_CATEGORIES
+from dct_drake.methods import is_baseline
 from dct_drake.sweep.statistics import mcnemar_exact, paired_difference, succeeded
 from dct_drake.sweep.tables import PAIRED_COLUMNS, PairedColumn, _paired_cell
 
@@ -80,9 +80,7 @@ def format_credit_table(filtered, raw, *, methods, ours="dct", metrics=CREDIT_ME
         if any(r["method"] == method for r in filtered) and any(
                 r["method"] == method for r in raw):
             lines.append(_row(rows, method, method + RAW_SUFFIX, metrics, n_boot, seed))
-    # Our own variants (category "ours ...") are not baselines.
-    baselines = [m for m in methods
-                 if m != ours and not METHOD_CATEGORIES.get(m, "").startswith("ours")]
+    baselines = [m for m in methods if m != ours and is_baseline(m)]
     best = best_baseline(filtered, candidates=baselines)
     lines += ["", f"What {ours} buys over the best filtered baseline ({best}: the highest SR, "
               "then the shorter mean Dur. of its successes):", ""] + head

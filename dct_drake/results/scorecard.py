@@ -19,12 +19,11 @@ import dataclasses as dc
 import math
 from typing import Callable
 
+from dct_drake.methods import is_baseline
 from dct_drake.sweep.statistics import (
     HIGHER_IS_BETTER, mcnemar_exact, metric_value, paired_difference, succeeded)
 
 OURS = "dct"
-BASELINES = ("ibvs", "pbvs", "pbvs-ff", "predictive", "global-plan")
-"""The baselines every comparative claim is judged against (those present in a table)."""
 
 CONFIRMED, CONTRADICTED, NOT_SHOWN, UNTESTABLE = (
     "confirmed", "contradicted", "not shown", "untestable here")
@@ -63,6 +62,12 @@ class Claim:
 
 def _methods(rows):
     return set(row["method"] for row in rows)
+
+
+def _baselines(rows):
+    """The baselines every comparative claim is judged against: those in the table (in its
+    order), by ``is_baseline``."""
+    return [m for m in dict.fromkeys(row["method"] for row in rows) if is_baseline(m)]
 
 
 def _has_metric(rows, metric):
@@ -123,7 +128,7 @@ def _pairwise(rows, comparisons, n_boot):
 
 def _ours_better_than_every_baseline(metrics):
     def judge(rows, n_boot):
-        baselines = [b for b in BASELINES if b in _methods(rows)]
+        baselines = _baselines(rows)
         if not baselines:
             return Verdict(status=UNTESTABLE, evidence="no baseline trials in this table")
         return _pairwise(rows, [(OURS, b, m, True) for m in metrics for b in baselines], n_boot)
@@ -135,7 +140,7 @@ def _success_over_every_baseline(rows, n_boot):
     if verdict.status == UNTESTABLE:
         return verdict
     tests = [mcnemar_exact(rows, method=OURS, reference=b)
-             for b in BASELINES if b in _methods(rows)]
+             for b in _baselines(rows)]
     exact = ", ".join(f"{t.reference} b/c {t.b}/{t.c} p={t.p_value:.2g}" for t in tests)
     return Verdict(status=verdict.status, evidence=f"{verdict.evidence}; McNemar: {exact}")
 
@@ -185,7 +190,7 @@ def _obstacle_avoidance(rows, n_boot):
     ok = sum(1 for row in mine if succeeded(row))
     status = CONFIRMED if collided == 0 else CONTRADICTED
     others = []
-    for b in BASELINES:
+    for b in _baselines(rows):
         theirs = [row for row in rows if row["method"] == b]
         if theirs:
             others.append(f"{b} {sum(1 for r in theirs if r.get('collision'))}/{len(theirs)}")
