@@ -56,19 +56,10 @@ def _timeline(args):
 
 
 def _tables(args):
-    from dct_drake.sweep.tables import tables_main
+    from dct_drake.sweep.tables import run_tables
 
     _existing("RESULTS", args.results)
-    argv = [str(args.results)]
-    if args.methods:
-        argv += ["--methods", args.methods]
-    if args.reference:
-        argv += ["--reference", args.reference]
-    if args.split:
-        argv += ["--split", args.split]
-    if args.headline:
-        argv.append("--headline")
-    return tables_main(argv)
+    return run_tables(args)
 
 
 def _credit(args):
@@ -93,7 +84,7 @@ def _report(args):
 
 def add_results_commands(commands):
     """Adds ``results`` and its tools to the ``dct-drake`` subparsers ``commands``."""
-    from dct_drake.sweep.split import SPLITS
+    from dct_drake.sweep.tables import add_tables_arguments
 
     results = commands.add_parser(
         "results", help="tools over stored results: compare, merge, table rows, bounds, ..."
@@ -160,14 +151,7 @@ def add_results_commands(commands):
     scorecard.set_defaults(func=_scorecard)
 
     tables = tools.add_parser("tables", help="the bench tables of a results.csv")
-    tables.add_argument("results", type=Path, help="results.csv of a bench run")
-    tables.add_argument("--methods", default=None, help="comma-separated, in table order")
-    tables.add_argument("--reference", default=None, metavar="METHOD",
-                        help="add the ablation table and the paired differences against METHOD")
-    tables.add_argument("--split", choices=SPLITS, default=None,
-                        help="the rows of this seed split only (default: all, of one split)")
-    tables.add_argument("--headline", action="store_true",
-                        help="only Table I's essentials (a README's table)")
+    add_tables_arguments(tables)
     tables.set_defaults(func=_tables)
 
     report = tools.add_parser(

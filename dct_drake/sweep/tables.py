@@ -269,11 +269,9 @@ def format_tables(rows, *, methods=None, reference=None, n_boot=10000):
     return "\n".join(lines) + "\n"
 
 
-def tables_main(argv=None):
-    """``python -m dct_drake.sweep tables``; returns 0, or 2 when the file cannot be read."""
-    parser = argparse.ArgumentParser(
-        prog="python -m dct_drake.sweep tables",
-        description="Print the bench tables of a results.csv.")
+def add_tables_arguments(parser):
+    """Adds the ``tables`` command's arguments to ``parser`` (``python -m dct_drake.sweep
+    tables`` and ``dct-drake results tables``)."""
     parser.add_argument("results", help="results.csv of a bench run")
     parser.add_argument("--methods", default=None, help="comma-separated, in table order")
     parser.add_argument("--reference", default=None, metavar="METHOD",
@@ -283,7 +281,11 @@ def tables_main(argv=None):
                         "must be of one split); " + SPLIT_HELP)
     parser.add_argument("--headline", action="store_true",
                         help="only Table I's essentials (a README's table)")
-    args = parser.parse_args(argv)
+
+
+def run_tables(args):
+    """Prints the tables ``args`` (of ``add_tables_arguments``) ask for; returns 0, or 2 when
+    the file cannot be read or tabulated."""
     from dct_drake.sweep.store import read_results_csv
 
     try:
@@ -305,3 +307,12 @@ def tables_main(argv=None):
         return 2
     print(text, end="")
     return 0
+
+
+def tables_main(argv=None):
+    """``python -m dct_drake.sweep tables``; returns 0, or 2 when the file cannot be read."""
+    parser = argparse.ArgumentParser(
+        prog="python -m dct_drake.sweep tables",
+        description="Print the bench tables of a results.csv.")
+    add_tables_arguments(parser)
+    return run_tables(parser.parse_args(argv))
