@@ -72,6 +72,7 @@ from dct_drake.motion_segments import (  # noqa: F401 (the schema's segment type
     scaled_segment,
     segment_end_s,
 )
+from dct_drake.obstacle_coupling import CouplingParams
 from dct_drake.primitive import DCT_PARAMS_RANGES, DctParams
 from dct_drake.suite import SCENARIO_CATEGORIES
 from dct_drake.target_motion import TargetMotion
@@ -288,6 +289,9 @@ class DctTrackerConfig:
     """With the coupling: go over a moving obstacle that has come to rest across the way
     (``obstacle_coupling.resting_detour``); False (method ``dct-no-detour``): the potential
     field alone, which holds the gripper at the box's face."""
+    detour_margin_m: float = CouplingParams.detour_margin_m
+    """Clearance (m) the detour keeps the grasp frame from a resting box's faces
+    (``obstacle_coupling.CouplingParams.detour_margin_m``)."""
 
 PLANT_MODES = ("dynamic", "kinematic")
 COMMANDERS = ("legacy", "drake")
@@ -1139,6 +1143,8 @@ SCENARIO_RANGES = [
           why="lag beyond which the time scaling only slows down"),
     Bound("dct_tracker.rotation_weight", 0.0, 10.0, "m/rad",
           why="0: the paper's position-only distance in the rule"),
+    Bound("dct_tracker.detour_margin_m", 0.0, 0.3, "m",
+          why="the detour's clearance from a resting box's faces"),
     Bound("baselines.pbvs_gain", 0.0, 100.0, "1/s", lo_open=True,
           why="above the control rate the law overshoots within a tick"),
     Bound("baselines.pbvs_ff_gain", 0.0, 100.0, "1/s", lo_open=True,

@@ -81,6 +81,29 @@ def test_the_coupling_term_keeps_dct_off_the_sliding_box(method, collides):
         assert np.abs(coupling[:, :3]).max() > 0.01
 
 
+def _find_system(diagram, name):
+    for system in diagram.GetSystems():
+        if system.get_name() == name:
+            return system
+        if hasattr(system, "GetSystems"):
+            found = _find_system(system, name)
+            if found is not None:
+                return found
+    return None
+
+
+@pytest.mark.parametrize("override, margin", [(None, 0.04), ("{dct_tracker: {detour_margin_m: 0.07}}", 0.07)])
+def test_the_detour_margin_is_the_scenarios(override, margin):
+    """``dct_tracker.detour_margin_m`` reaches the coupling (the dev sweep sets it)."""
+    from dct_drake.diagram import build_tracking_diagram
+
+    scenario = load_scenario(scenarios_dir() / "obstacle_moving_stop.yaml", overrides=override)
+    tracking = build_tracking_diagram(scenario, "dct", seed=0)
+    coupling = _find_system(tracking.diagram, "obstacle_coupling")
+    assert coupling.params.detour_margin_m == margin
+    assert coupling.params.detour
+
+
 @pytest.mark.parametrize("method", ["dct", "dct-no-detour"])
 def test_dct_goes_over_a_box_come_to_rest_in_its_way(method):
     """obstacle_moving_stop, attempt 2: the box slides in and stops on the approach at 1 s.

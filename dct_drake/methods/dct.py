@@ -191,7 +191,7 @@ def _make_tracker(inputs, *, law="pose"):
         builder.ExportInput(law.GetInputPort("X_WE"), "X_WE")
         next_pose, next_twist = add_obstacle_coupling(
             builder, scenario, next_pose, next_twist, tracker.GetInputPort("X_WE"),
-            detour=config.resting_detour)
+            detour=config.resting_detour, detour_margin_m=config.detour_margin_m)
     if gain is not None:
         limits = (config.feedforward_max_linear_acceleration,
                   config.feedforward_max_angular_acceleration)

@@ -294,6 +294,11 @@ class ObstacleCouplingSystem(LeafSystem):
             prerequisites_of_calc={self.input_port_ticket(self._measured_port.get_index()),
                                    state})
 
+
+    @property
+    def params(self):
+        """The ``CouplingParams`` of this system."""
+        return self._params
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state_index).get_value()
         report = self._report_port.Eval(context) if self._report_port.HasValue(context) else None
@@ -350,18 +355,19 @@ class ObstacleCouplingSystem(LeafSystem):
 
 
 def add_obstacle_coupling(builder, scenario, next_pose, next_twist, tracker_pose_input, *,
-                          detour=True):
+                          detour=True, detour_margin_m=CouplingParams.detour_margin_m):
     """Adds an ``ObstacleCouplingSystem`` (the scenario's k, c, m) after our tracker's
     ``next_pose`` / ``next_twist`` outputs in a controller ``builder``, feeds the tracker's
     ``tracker_pose_input`` (X_WE) with ``X_WE_nominal`` (the measured pose from the
     controller's ``X_WE`` input, which must be exported already), exports its report input
     as ``obstacle_report`` and its state as ``obstacle_coupling``; returns the coupled pose
-    and twist outputs. ``detour``: ``CouplingParams.detour``."""
+    and twist outputs. ``detour``, ``detour_margin_m``: those of ``CouplingParams``."""
     coupling = builder.AddNamedSystem(
         "obstacle_coupling",
         ObstacleCouplingSystem(k=scenario.dct.k, c=scenario.dct.c, m=scenario.dct.m,
                                period_s=1.0 / scenario.control_rate_hz,
-                               params=CouplingParams(detour=detour)),
+                               params=CouplingParams(detour=detour,
+                                                      detour_margin_m=detour_margin_m)),
     )
     builder.Connect(next_pose, coupling.GetInputPort("X_WNext"))
     builder.Connect(next_twist, coupling.GetInputPort("V_WNext"))
