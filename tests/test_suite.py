@@ -20,6 +20,8 @@ from dct_drake.target_motion import TargetMotion, box_corners, randomized_motion
 
 SUITE = scenarios_dir() / "paper_suite.yaml"
 OBSTACLE_SUITE = scenarios_dir() / "obstacle_suite.yaml"
+HELDOUT_SUITE = scenarios_dir() / "obstacle_heldout_suite.yaml"
+"""The held-out obstacle scenes of the test split: four static, four moving."""
 SCRIPTS = scenarios_dir().parent / "scripts"
 SEEDS = range(6)
 """Attempts checked for the per-attempt promises (start in view, start yaw)."""
@@ -35,7 +37,10 @@ def _ids(entries):
 ENTRIES = load_suite(SUITE).scenarios
 IDS = _ids(ENTRIES)
 OBSTACLE_ENTRIES = load_suite(OBSTACLE_SUITE).scenarios
-ALL_ENTRIES = ENTRIES + OBSTACLE_ENTRIES
+HELDOUT_ENTRIES = load_suite(HELDOUT_SUITE).scenarios
+HELDOUT_STATIC = [e for e in HELDOUT_ENTRIES if "_moving_" not in e.file]
+HELDOUT_MOVING = [e for e in HELDOUT_ENTRIES if "_moving_" in e.file]
+ALL_ENTRIES = ENTRIES + OBSTACLE_ENTRIES + HELDOUT_STATIC
 ALL_IDS = _ids(ALL_ENTRIES)
 
 
@@ -46,7 +51,7 @@ def scenarios():
 
 @pytest.fixture(scope="module")
 def all_scenarios(scenarios):
-    return scenarios + [load_scenario(entry.file) for entry in OBSTACLE_ENTRIES]
+    return scenarios + [load_scenario(entry.file) for entry in OBSTACLE_ENTRIES + HELDOUT_STATIC]
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +141,7 @@ def test_some_scenarios_set_the_time_scale_so_the_no_timescale_ablation_differs(
 
 
 def test_obstacle_suite_is_the_ablation_with_randomization_restored(all_scenarios):
-    obstacle = all_scenarios[len(ENTRIES):]
+    obstacle = all_scenarios[len(ENTRIES):len(ENTRIES) + len(OBSTACLE_ENTRIES)]
     assert len(obstacle) == 4
     assert all(s.category == "obstacle" and s.obstacles for s in obstacle)
 
@@ -209,7 +214,7 @@ def test_start_yaw_is_within_45_deg_of_the_resolved_grasp_yaw(all_scenarios, pla
             abs(_wrapped(written_yaw - goal_yaw)) % 90.0, 0.0, atol=1e-6)
 
 
-OBSTACLE_INDICES = [len(ENTRIES) + i for i in range(len(OBSTACLE_ENTRIES))]
+OBSTACLE_INDICES = list(range(len(ENTRIES), len(ALL_ENTRIES)))
 
 
 @pytest.mark.parametrize("index", OBSTACLE_INDICES, ids=[ALL_IDS[i] for i in OBSTACLE_INDICES])
@@ -268,3 +273,75 @@ def test_start_pose_script_reproduces_the_standard_start(capsys):
     q = np.array([float(v) for v in line.split("[")[1].split("]")[0].split(",")])
     standard = load_scenario(scenarios_dir() / "mixed_disturbance.yaml").robot.initial_q
     np.testing.assert_allclose(q, standard, atol=2e-3)
+
+
+def _heldout_counterpart(entry):
+    """The dev scene a held-out scene varies (its file's header names it)."""
+    name = entry.file.rsplit("/", 1)[-1].replace("obstacle_heldout_", "obstacle_")
+    return load_scenario(scenarios_dir() / name)
+
+
+@pytest.mark.parametrize("entry", HELDOUT_ENTRIES, ids=_ids(HELDOUT_ENTRIES))
+def test_a_heldout_scene_changes_only_the_scene(entry):
+    """A held-out scene keeps its dev scene's start, demonstration, grasp, randomization and
+    success rule, and changes its obstacles and its target motion (so that nothing tuned on
+    the dev scene carries over by construction)."""
+    s, dev = load_scenario(entry.file), _heldout_counterpart(entry)
+    np.testing.assert_array_equal(s.robot.initial_q, dev.robot.initial_q)
+    assert s.demonstration == dev.demonstration and s.duration_s == dev.duration_s
+    assert s.target.randomization == dev.target.randomization
+    assert s.success == dev.success and s.category == dev.category == "obstacle"
+    assert [o.name for o in s.obstacles] == [o.name for o in dev.obstacles]
+    changed = [not (np.array_equal(o.size, d.size) and np.array_equal(
+        o.pose.GetDeterministicValue().GetAsMatrix34(),
+        d.pose.GetDeterministicValue().GetAsMatrix34()) and repr(o.motion) == repr(d.motion))
+        for o, d in zip(s.obstacles, dev.obstacles)]
+    assert any(changed)
+    assert repr(s.target.motion) != repr(dev.target.motion)
+
+
+def _clearance_at_start(scenario, seed):
+    """The smallest signed distance (m) between the arm at initial_q and any obstacle at
+    t = 0 in the attempt ``seed`` (SceneGraph, pairs within 5 cm; inf when none is)."""
+    tracking = build_tracking_diagram(scenario, "pbvs", seed=seed)
+    context = tracking.diagram.CreateDefaultContext()
+    tracking.plant.SetPositions(tracking.plant.GetMyMutableContextFromRoot(context),
+                                tracking.model_instance, scenario.robot.initial_q)
+    query = tracking.scene_graph.get_query_output_port().Eval(
+        tracking.scene_graph.GetMyContextFromRoot(context))
+    names = {o.name for o in scenario.obstacles}
+    inspector = query.inspector()
+    return min([pair.distance for pair in query.ComputeSignedDistancePairwiseClosestPoints(0.05)
+                if (inspector.GetName(pair.id_A) in names)
+                != (inspector.GetName(pair.id_B) in names)], default=np.inf)
+
+
+MOVING_ENTRIES = load_suite(scenarios_dir() / "obstacle_moving_suite.yaml").scenarios
+
+
+@pytest.mark.parametrize("entry", MOVING_ENTRIES + HELDOUT_MOVING,
+                         ids=_ids(MOVING_ENTRIES + HELDOUT_MOVING))
+def test_a_moving_box_starts_clear_of_the_arm_and_crosses_the_approach(entry):
+    """Every moving-obstacle scene, dev and held-out: the arm starts more than 2 cm clear of
+    the box as written, and in every checked attempt the box, within the first 4 s, stands
+    over the approach seen from above (its footprint, widened by the gripper's 4.5 cm half
+    width, on the start-to-grasp chord in x and y) at a height the approach passes (its
+    bottom less than 10 cm above the start): an obstacle the approach must deal with."""
+    from dct_drake.obstacles import obstacle_motion
+
+    s = load_scenario(entry.file)
+    assert _clearance_at_start(s, s.seed) > 0.02
+    _, _, X_WG, _ = _start(s)
+    start, goal = X_WG.translation(), _grasp_goal(s)
+    chord = start + np.linspace(0.0, 1.0, 200)[:, None] * (goal - start)
+    (obstacle,) = s.obstacles
+    half = np.asarray(obstacle.size) / 2
+
+    def over_the_approach(p_WO):
+        on_chord = np.any(np.all(np.abs(chord[:, :2] - p_WO[:2]) < half[:2] + 0.045, axis=1))
+        return on_chord and p_WO[2] - half[2] < start[2] + 0.10
+
+    for seed in SEEDS:
+        motion = obstacle_motion(obstacle, s.seed + seed, 0)
+        assert any(over_the_approach(motion.position(t)) for t in np.linspace(0.0, 4.0, 81)), \
+            seed

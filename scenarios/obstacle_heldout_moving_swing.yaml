@@ -1,0 +1,42 @@
+# Held-out test scene (issue #23): obstacle_moving_swing's start posture, target, demonstration and
+# randomization, with the rod 1 cm nearer and 1 cm lower, swinging faster
+# (0.18 Hz) from the other side, and the target drifting -y.
+# Made for the test split's obstacle tables: no setting was chosen on it, and it is run
+# on test seeds only (scenarios/obstacle_heldout_suite.yaml). Frames and the start
+# geometry: scenarios/obstacle_moving_swing.yaml.
+name: obstacle_heldout_moving_swing
+description: >-
+  A hanging 16 cm rod at x = 0.49 swings across the approach and back from +y (+-0.40 m, 0.18 Hz, 0.3-3.1 s); the target drifts -2 cm in y.
+category: obstacle
+method: dct
+duration_s: 8.0  # s; every obstacle is at rest by 4 s
+control_rate_hz: 100.0
+seed: 0
+robot:
+  initial_q: [0.005, -0.052, 3.136, -2.209, 0.004, -0.412, 1.564]  # rad
+  max_joint_speed: 1.0472  # rad/s
+target:
+  initial_pose: {translation: [0.66, 0.0, 0.03], rotation: !Rpy {deg: [0, 0, 0]}}
+  size: [0.06, 0.06, 0.06]  # m
+  motion:
+    - !Translate {t_start: 0.0, t_end: 2.0, velocity: [0.0, -0.01, 0.0]}  # m/s
+  randomization:  # drawn per attempt from the trial seed, uniform in +-value
+    speed_scale: 0.15  # relative, every segment's speed, amplitude and step
+    time_shift_s: 0.2  # s
+    initial_offset_m: 0.01  # m, start position in x and y
+    initial_yaw_deg: 5.0  # deg
+grasp_offset: {translation: [0.0, 0.0, 0.10], rotation: !Rpy {deg: [180, 0, 0]}}
+demonstration: demos/approach.csv
+obstacles:
+  - name: swinging_rod
+    size: [0.03, 0.03, 0.16]  # m
+    pose: {translation: [0.49, 0.20, 0.29]}
+    motion:
+      - !Sine {t_start: 0.3, t_end: 3.08, amplitude: [0.0, -0.40, 0.0], frequency_hz: 0.18}
+    randomization:  # its own draws, uniform in +-value
+      speed_scale: 0.15
+      time_shift_s: 0.3  # s
+      initial_offset_m: 0.02  # m
+success:
+  position_tolerance_m: 0.010
+  orientation_tolerance: 0.05
