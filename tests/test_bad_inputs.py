@@ -690,8 +690,7 @@ def test_subprocess_exits_2_with_one_line(tmp_path, case):
 
 # --- Good inputs still pass. ---------------------------------------------------------------
 
-SUITES = ("paper_suite.yaml", "obstacle_suite.yaml", "obstacle_moving_suite.yaml",
-          "rendered_suite.yaml")
+SUITES = sorted(p.name for p in SCENARIOS.glob("*_suite.yaml"))
 SHIPPED_SCENARIOS = sorted(p.name for p in SCENARIOS.glob("*.yaml") if p.name not in SUITES)
 
 
