@@ -50,3 +50,30 @@ def pytest_collection_modifyitems(config, items):
         tier = _tier(item)
         if not item.get_closest_marker(tier):
             item.add_marker(getattr(pytest.mark, tier))
+
+
+SHARED_TRIALS = "shared_trials"
+"""The ``xdist_group`` of the tests that read one of ``shared_trial``'s trials: run on one
+worker (``--dist loadgroup``, pyproject's addopts), each trial is simulated once per run."""
+
+
+@pytest.fixture(scope="session")
+def shared_trial():
+    """``shared_trial(scenario_file, method)``: ``simulate_trial`` of the shipped scenario
+    ``scenario_file`` as written (its duration and seed) on its own arm, run once per worker
+    and shared by every test that asks for the same one (mark those tests
+    ``pytest.mark.xdist_group(SHARED_TRIALS)`` so they share one worker). The result is
+    read-only: a test must not change it."""
+    from dct_drake.models import scenarios_dir
+    from dct_drake.scenario import load_scenario
+    from dct_drake.trial import simulate_trial
+
+    results = {}
+
+    def trial(scenario_file, method):
+        key = (scenario_file, method)
+        if key not in results:
+            results[key] = simulate_trial(load_scenario(scenarios_dir() / scenario_file), method)
+        return results[key]
+
+    return trial

@@ -14,14 +14,18 @@ CAP = 1.0472
 """The scenarios' joint speed cap (rad/s): pi/3 as the paper, rounded as the YAML writes it."""
 
 
-@pytest.fixture(scope="module")
-def mixed():
-    return simulate_trial(load_scenario(scenarios_dir() / "mixed_disturbance.yaml"), "dct")
+SHARED = pytest.mark.xdist_group("shared_trials")
+"""The tests of the trials ``shared_trial`` (tests/conftest.py) runs once for the suite."""
 
 
-@pytest.fixture(scope="module")
-def mixed_paper():
-    return simulate_trial(load_scenario(scenarios_dir() / "mixed_disturbance.yaml"), "dct-paper")
+@pytest.fixture
+def mixed(shared_trial):
+    return shared_trial("mixed_disturbance.yaml", "dct")
+
+
+@pytest.fixture
+def mixed_paper(shared_trial):
+    return shared_trial("mixed_disturbance.yaml", "dct-paper")
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +33,7 @@ def obstacle():
     return simulate_trial(load_scenario(scenarios_dir() / "obstacle_arc.yaml"), "dct")
 
 
+@SHARED
 def test_mixed_disturbance_succeeds_without_controller_overshoot(mixed):
     m = mixed.metrics
     assert m.success
@@ -43,6 +48,7 @@ def test_mixed_disturbance_succeeds_without_controller_overshoot(mixed):
     assert m.ape < 0.05
 
 
+@SHARED
 def test_mixed_disturbance_respects_the_joint_speed_cap(mixed):
     assert load_scenario(scenarios_dir() / "mixed_disturbance.yaml").robot.max_joint_speed == CAP
     m = mixed.metrics
@@ -54,6 +60,7 @@ def test_mixed_disturbance_respects_the_joint_speed_cap(mixed):
     assert np.all(np.isfinite(mixed.series["commanded_velocity"]))
 
 
+@SHARED
 def test_mixed_disturbance_control_points_approach_the_goal_monotonically(mixed_paper):
     """The constraint points' distance to the goal of their own tick never grows (the goal
     the controller saw: the perceived one; ``dct-paper`` applies the rule to it directly,
@@ -105,6 +112,7 @@ def test_straight_line_to_the_grasp_would_hit_the_wall():
     assert inside.any()
 
 
+@SHARED
 def test_trial_outputs_are_written(mixed, tmp_path):
     write_trial_outputs(mixed, tmp_path)
     metrics = json.loads((tmp_path / "metrics.json").read_text())

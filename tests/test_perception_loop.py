@@ -19,9 +19,13 @@ def _mixed(overrides=None):
     return load_scenario(MIXED, overrides=overrides)
 
 
-@pytest.mark.parametrize("method", ["dct", "dct-keypoint"])
-def test_mixed_disturbance_succeeds_through_the_noisy_camera(method):
-    result = simulate_trial(_mixed(), method)
+@pytest.mark.parametrize("method", [
+    # dct's trial is test_closed_loop's too: simulated once for both (tests/conftest.py).
+    pytest.param("dct", marks=pytest.mark.xdist_group("shared_trials")),
+    "dct-keypoint"])
+def test_mixed_disturbance_succeeds_through_the_noisy_camera(method, shared_trial):
+    result = (shared_trial(MIXED.name, method) if method == "dct"
+              else simulate_trial(_mixed(), method))
     m = result.metrics
     assert m.success
     assert m.position_error_mm < 4.0

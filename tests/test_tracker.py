@@ -403,9 +403,12 @@ PAPER_DCT_DEFAULT = dict(duration_s=4.042669932671267, position_error_mm=1.41583
                          ape=0.0030078561948434237, band_exits_after_disturbance=0)
 
 
-def test_dct_paper_reproduces_the_paper_version_on_the_default_scenario():
-    scenario = load_scenario(DEFAULT_SCENARIO)
-    m = simulate_trial(scenario, "dct-paper", seed=0).metrics
+@pytest.mark.xdist_group("shared_trials")
+def test_dct_paper_reproduces_the_paper_version_on_the_default_scenario(shared_trial):
+    # The scenario's own seed (0): test_closed_loop's trial too, simulated once for both
+    # (tests/conftest.py).
+    assert load_scenario(DEFAULT_SCENARIO).seed == 0
+    m = shared_trial(DEFAULT_SCENARIO.name, "dct-paper").metrics
     assert m.success
     assert m.duration_s == pytest.approx(PAPER_DCT_DEFAULT["duration_s"], abs=0.02)
     assert m.position_error_mm == pytest.approx(PAPER_DCT_DEFAULT["position_error_mm"],
