@@ -37,7 +37,8 @@ def _read_csv(path):
 
 
 def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
-    """The CI bench: 2 scenarios x every method x 1 attempt (1 s each)."""
+    """The CI bench: 2 scenarios x every method x 1 attempt (0.3 s each: the pool's files
+    and resume are under test, not the trials)."""
     suite = _write_suite(
         tmp_path,
         [(SCENARIOS / "translation.yaml", "translation"),
@@ -46,7 +47,7 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
     out = tmp_path / "out"
     methods = list(METHODS)
     argv = ["--suite", str(suite), "--methods", "all", "--attempts", "1",
-            "--workers", "2", "--out", str(out), "--duration", "1.0"]
+            "--workers", "2", "--out", str(out), "--duration", "0.3"]
     assert sweep.bench_main(_parse(argv)) == 0
     printed = capsys.readouterr()
     assert "| Method | Cat. | Att. | Scen. |" in printed.out
@@ -63,9 +64,9 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
     for row in rows:
         assert row["error"] == ""
         assert row["estimator"] == METHODS[row["method"]].estimator, row["method"]
-        assert float(row["sim_duration_s"]) == pytest.approx(1.0, abs=0.02)
+        assert float(row["sim_duration_s"]) == pytest.approx(0.3, abs=0.02)
         for column in header:
-            # Empty when so: unsettled, no obstacle, and in 1 s the gripper does not reach the
+            # Empty when so: unsettled, no obstacle, and in 0.3 s the gripper does not reach the
             # band (no tracking window).
             if column in ("error", "duration_s", "min_obstacle_distance_m",
                           "tracking_error_mm", "tracking_error_max_mm"):
@@ -92,8 +93,8 @@ def test_sweep_in_worker_pool_writes_everything_and_resumes(tmp_path, capsys):
     # The same arguments again: every trial is found done, none runs, the results stay.
     again = sweep.run_bench(
         sweep.resolve_scenarios([(e.file, e.category) for e in load_suite(suite).scenarios],
-                                duration_s=1.0),
-        methods, attempts=1, workers=2, out_dir=out, duration_s=1.0,
+                                duration_s=0.3),
+        methods, attempts=1, workers=2, out_dir=out, duration_s=0.3,
         variant=trial_variant(_parse(argv)),
     )
     n = 2 * len(methods)
