@@ -63,6 +63,11 @@ def test_same_seed_replays_the_same_noise_different_seed_does_not():
 FAULT_WINDOW = (1.0, 1.4)
 """Shorter than the 0.5 s lost timeout: the held estimate bridges it."""
 
+FAULT_TRIAL = "duration_s: 7.0\n"
+"""The fault trials end 2 s after the scenario's last disturbance (5 s), not at its 12 s: the
+grasp reached and held, the last second's position error taken at rest, as the 12 s trial
+has them (dct settles about 3.3 s in, tests/test_closed_loop.py)."""
+
 
 @pytest.mark.parametrize(
     "kind, reason",
@@ -77,7 +82,7 @@ FAULT_WINDOW = (1.0, 1.4)
 def test_bad_measurements_are_rejected_and_the_arm_recovers(kind, reason):
     t0, t1 = FAULT_WINDOW
     scenario = _mixed(
-        f"perception: {{faults: [{{kind: {kind}, t_start: {t0}, t_end: {t1}}}]}}"
+        FAULT_TRIAL + f"perception: {{faults: [{{kind: {kind}, t_start: {t0}, t_end: {t1}}}]}}"
     )
     result = simulate_trial(scenario, "dct")
     counts = result.perception_counts
@@ -100,7 +105,8 @@ def test_bad_measurements_are_rejected_and_the_arm_recovers(kind, reason):
 
 def test_target_unseen_beyond_the_timeout_brings_the_arm_to_rest_then_resumes():
     t0, t1 = 1.0, 2.5
-    scenario = _mixed(f"perception: {{faults: [{{kind: blackout, t_start: {t0}, t_end: {t1}}}]}}")
+    scenario = _mixed(
+        FAULT_TRIAL + f"perception: {{faults: [{{kind: blackout, t_start: {t0}, t_end: {t1}}}]}}")
     result = simulate_trial(scenario, "dct")
     t = result.series["t"]
     v = np.abs(result.series["commanded_velocity"]).max(axis=1)
