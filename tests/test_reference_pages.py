@@ -92,18 +92,30 @@ def test_the_scenarios_page_lists_every_shipped_scenario_with_its_suites():
     assert "| mixed | `paper_suite` | 12 |" in mixed
 
 
-def test_the_site_hook_adds_the_generated_pages_and_the_repository_files(tmp_path):
+def test_the_site_hook_adds_the_generated_pages_and_the_repository_files(tmp_path,
+                                                                          monkeypatch):
     pytest.importorskip("mkdocs")
+    import functools
     import importlib.util
 
     from mkdocs.config import load_config
     from mkdocs.structure.files import Files
 
+    from dct_drake.results import report
+
     spec = importlib.util.spec_from_file_location(
         "generated_pages", REPO / "docs" / "hooks" / "generated_pages.py")
     hook = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(hook)
-    config = load_config(str(REPO / "mkdocs.yml"), site_dir=str(tmp_path))
+    # Every record's page is made (a record whose tables cannot be computed fails here), with
+    # 200 bootstrap resamples instead of the build's 10000 (which pages there are is under
+    # test, not their intervals; test_results_report checks the pages' content) and cached
+    # in tmp_path, not in the repository's .cache/, where the build's own pages stay.
+    monkeypatch.setattr(report, "report_files", functools.partial(report.report_files,
+                                                                  n_boot=200))
+    config = load_config(str(REPO / "mkdocs.yml"), site_dir=str(tmp_path / "site"))
+    (loaded,) = config["hooks"].values()  # mkdocs's own import of the hook
+    monkeypatch.setattr(loaded, "REPORT_CACHE", tmp_path / "results-report")
     config = config.plugins.on_config(config)
     files = config.plugins.on_files(Files([]), config=config)  # every plugin's, as a build
     by_uri = {f.src_uri: f for f in files}
