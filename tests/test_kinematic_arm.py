@@ -264,7 +264,8 @@ def test_kinematic_work_cell_moves_the_geometry():
     assert query.GetPoseInWorld(geometry).IsNearlyEqualTo(X_WG, 1e-12)
 
 
-# Small on purpose: each pair is two 8 s trials. compare_plant_modes.py runs the suite.
+# Small on purpose: each pair is two 6 s trials (the scenarios' last disturbance ends at 5 s,
+# every settling time compared is before 4 s). compare_plant_modes.py runs the suite.
 # global-plan is not among them: benchmarks/compare_plant_modes.py compares every paper method.
 AGREEMENT_CASES = [
     ("mixed_disturbance", "dct"),
@@ -303,7 +304,7 @@ def test_kinematic_and_dynamic_modes_agree(name, method):
     """Same success; Dur within 0.2 s and PE within 0.5 mm when both succeed (Table I reports
     them over the successful trials). A collision fails the trial in both modes, although the
     kinematic arm is not stopped by the wall (no contact forces)."""
-    scenario = load_scenario(scenarios_dir() / f"{name}.yaml", overrides="duration_s: 8.0")
+    scenario = load_scenario(scenarios_dir() / f"{name}.yaml", overrides="duration_s: 6.0")
     dynamic = simulate_trial(with_plant(scenario, "dynamic"), method).metrics
     kinematic = simulate_trial(with_plant(scenario, "kinematic"), method).metrics
     assert kinematic.success == dynamic.success

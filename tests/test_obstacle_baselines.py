@@ -95,13 +95,22 @@ def test_obstacle_baselines_are_registered_with_a_category():
         assert METHOD_CATEGORIES[name] == category
 
 
+WALL_TRIAL_S = {"predictive": 4.0, "predictive-obstacle": 5.0, "global-plan-opt": 12.0}
+"""How long each wall trial runs: the blind predictive has run through the wall by 4 s (it
+settles on the grasp about 2.9 s in); predictive-obstacle is at rest from 1.7 s, with the
+target out of view from 1.5 s on, and the target's motion ends by 3.2 s, so nothing moves
+after 5 s (the test asserts the target is lost); global-plan-opt servos to the end of the
+scenario's 12 s."""
+
+
 @pytest.fixture(scope="module")
 def wall_trials():
     """obstacle_low_wall, seed 0, on the kinematic arm (the baselines' obstacle handling is
     under test, not the arm model)."""
-    scenario = _scenario("obstacle_low_wall")
-    return {m: simulate_trial(scenario, m, seed=0, plant="kinematic").metrics
-            for m in ("predictive", "predictive-obstacle", "global-plan-opt")}
+    path = scenarios_dir() / "obstacle_low_wall.yaml"
+    return {m: simulate_trial(load_scenario(path, overrides=f"duration_s: {duration}"), m,
+                              seed=0, plant="kinematic").metrics
+            for m, duration in WALL_TRIAL_S.items()}
 
 
 def test_obstacle_blind_predictive_hits_the_wall(wall_trials):
@@ -113,6 +122,7 @@ def test_predictive_obstacle_stays_clear_of_the_wall(wall_trials):
     # target leaves the camera's view).
     m = wall_trials["predictive-obstacle"]
     assert not m.environment_collision and not m.collision
+    assert m.target_lost  # and the arm at rest: the 5 s trial saw all it would do (WALL_TRIAL_S)
 
 
 def test_global_plan_opt_stays_clear_of_the_wall(wall_trials):
