@@ -59,10 +59,10 @@ worker (``--dist loadgroup``, pyproject's addopts), each trial is simulated once
 
 @pytest.fixture(scope="session")
 def shared_trial():
-    """``shared_trial(scenario_file, method)``: ``simulate_trial`` of the shipped scenario
-    ``scenario_file`` as written (its duration and seed) on its own arm, run once per worker
-    and shared by every test that asks for the same one (mark those tests
-    ``pytest.mark.xdist_group(SHARED_TRIALS)`` so they share one worker). The result is
+    """``shared_trial(scenario_file, method, overrides=None)``: ``simulate_trial`` of the
+    shipped scenario ``scenario_file`` (with ``load_scenario``'s ``overrides``; its seed and
+    arm), run once per worker and shared by every test that asks for the same one (mark those
+    tests ``pytest.mark.xdist_group(SHARED_TRIALS)`` so they share one worker). The result is
     read-only: a test must not change it."""
     from dct_drake.models import scenarios_dir
     from dct_drake.scenario import load_scenario
@@ -70,10 +70,11 @@ def shared_trial():
 
     results = {}
 
-    def trial(scenario_file, method):
-        key = (scenario_file, method)
+    def trial(scenario_file, method, overrides=None):
+        key = (scenario_file, method, overrides)
         if key not in results:
-            results[key] = simulate_trial(load_scenario(scenarios_dir() / scenario_file), method)
+            scenario = load_scenario(scenarios_dir() / scenario_file, overrides=overrides)
+            results[key] = simulate_trial(scenario, method)
         return results[key]
 
     return trial

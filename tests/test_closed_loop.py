@@ -28,9 +28,15 @@ def mixed_paper(shared_trial):
     return shared_trial("mixed_disturbance.yaml", "dct-paper")
 
 
-@pytest.fixture(scope="module")
-def obstacle():
-    return simulate_trial(load_scenario(scenarios_dir() / "obstacle_arc.yaml"), "dct")
+OBSTACLE_TRIAL = "duration_s: 6.0"
+"""obstacle_arc's target stops at 4 s and dct settles about 3.4 s in: 6 s of its 12 s hold
+the grasp, the last second's error at rest and the arc over the wall. test_kinematic_arm's
+dynamic arm runs the same trial (one run for both, tests/conftest.py)."""
+
+
+@pytest.fixture
+def obstacle(shared_trial):
+    return shared_trial("obstacle_arc.yaml", "dct", OBSTACLE_TRIAL)
 
 
 @SHARED
@@ -84,6 +90,7 @@ def test_mixed_disturbance_control_points_approach_the_goal_monotonically(mixed_
     assert t[-1] == pytest.approx(12.0, abs=0.02)
 
 
+@SHARED
 def test_obstacle_scenario_arcs_over_the_wall(obstacle):
     m = obstacle.metrics
     assert m.success

@@ -269,10 +269,12 @@ def test_kinematic_work_cell_moves_the_geometry():
 # global-plan is not among them: benchmarks/compare_plant_modes.py compares every paper method.
 AGREEMENT_CASES = [
     ("mixed_disturbance", "dct"),
-    pytest.param("obstacle_arc", "dct", marks=pytest.mark.xfail(strict=True, reason=(
+    # Its dynamic trial is test_closed_loop's, run once for both (tests/conftest.py).
+    pytest.param("obstacle_arc", "dct", marks=[pytest.mark.xdist_group("shared_trials"),
+                                               pytest.mark.xfail(strict=True, reason=(
         "with dct's dev-tuned feedback gain (10 1/s, experiments/tuning-dev) the kinematic arm "
         "settles 0.43 s later than the dynamic one here (3.79 against 3.36 s): the commander "
-        "work of issue #24 is to restore the agreement"))),
+        "work of issue #24 is to restore the agreement"))]),
     ("obstacle_arc", "pbvs"),  # runs into the wall: a collision in both modes
     ("translation", "predictive"),
 ]
@@ -300,12 +302,16 @@ def test_kinematic_arm_follows_a_planned_trajectory():
 
 
 @pytest.mark.parametrize("name,method", AGREEMENT_CASES)
-def test_kinematic_and_dynamic_modes_agree(name, method):
+def test_kinematic_and_dynamic_modes_agree(name, method, shared_trial):
     """Same success; Dur within 0.2 s and PE within 0.5 mm when both succeed (Table I reports
     them over the successful trials). A collision fails the trial in both modes, although the
     kinematic arm is not stopped by the wall (no contact forces)."""
     scenario = load_scenario(scenarios_dir() / f"{name}.yaml", overrides="duration_s: 6.0")
-    dynamic = simulate_trial(with_plant(scenario, "dynamic"), method).metrics
+    if (name, method) == ("obstacle_arc", "dct"):
+        assert scenario.robot.plant == "dynamic"
+        dynamic = shared_trial("obstacle_arc.yaml", "dct", "duration_s: 6.0").metrics
+    else:
+        dynamic = simulate_trial(with_plant(scenario, "dynamic"), method).metrics
     kinematic = simulate_trial(with_plant(scenario, "kinematic"), method).metrics
     assert kinematic.success == dynamic.success
     assert kinematic.collision == dynamic.collision
