@@ -232,7 +232,8 @@ def test_global_planner_goes_around_the_wall_of_obstacle_arc():
 
 @pytest.mark.parametrize("method", BASELINES)
 def test_baseline_converges_on_a_static_target_within_the_speed_cap(method):
-    scenario = _scenario("mixed_disturbance", "target: {motion: []}\nduration_s: 8.0")
+    # 5 s: every baseline settles within 2.2 s here (pbvs-ff the last).
+    scenario = _scenario("mixed_disturbance", "target: {motion: []}\nduration_s: 5.0")
     result = simulate_trial(scenario, method)
     log = result.log
     error = np.linalg.norm(log.p_WGoal[-1] - log.p_WG[-1])
