@@ -46,10 +46,16 @@ def _tier(item):
 
 
 def pytest_collection_modifyitems(config, items):
+    tiers = {}
     for item in items:
-        tier = _tier(item)
+        tier = tiers[item.nodeid] = _tier(item)
         if not item.get_closest_marker(tier):
             item.add_marker(getattr(pytest.mark, tier))
+    # The slowest tier first, each in collection order: the workers take the long tests while
+    # there is plenty left to balance them with and end on short ones, not on a trial started
+    # last (a tail with one worker idle).
+    order = {tier: i for i, tier in enumerate(reversed(TIERS))}
+    items.sort(key=lambda item: order[tiers[item.nodeid]])
 
 
 SHARED_TRIALS = "shared_trials"
