@@ -45,12 +45,27 @@ def _tier(item):
     return "unit"
 
 
+def _group_by_module_fixture(item):
+    """The tests of one module-scoped fixture (a trial, a wheel, a pair of processes) in one
+    xdist_group: ``--dist loadgroup`` hands every other test to the next free worker alone,
+    and the fixture would run again on each worker that gets one of its tests. A test in an
+    xdist_group already (``SHARED_TRIALS``) is left in it."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None or item.get_closest_marker("xdist_group"):
+        return
+    for name in info.names_closure:
+        definitions = info.name2fixturedefs.get(name)
+        if definitions and definitions[-1].scope in ("module", "class"):
+            item.add_marker(pytest.mark.xdist_group(f"{item.module.__name__}.{name}"))
+
+
 def pytest_collection_modifyitems(config, items):
     tiers = {}
     for item in items:
         tier = tiers[item.nodeid] = _tier(item)
         if not item.get_closest_marker(tier):
             item.add_marker(getattr(pytest.mark, tier))
+        _group_by_module_fixture(item)
     # The slowest tier first, each in collection order: the workers take the long tests while
     # there is plenty left to balance them with and end on short ones, not on a trial started
     # last (a tail with one worker idle).
