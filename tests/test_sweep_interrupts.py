@@ -76,9 +76,11 @@ def test_a_bench_on_a_busy_out_is_refused_in_one_line_and_the_holder_is_unharmed
 @pytest.mark.closed_loop
 def test_ctrl_c_keeps_what_finished_exits_130_and_a_resume_completes(tmp_path):
     out = tmp_path / "out"
-    # The Ctrl-C comes as soon as the first trial is stored (polled every 20 ms): 7 trials,
-    # about 15 s on one worker, are left, so it cannot come after the bench ended.
-    first = _start(out, tmp_path, "--workers", "1")
+    # The Ctrl-C comes as soon as the first trial is stored (polled every 20 ms): 7 trials of
+    # 1 s, about 5 s on one worker, are left, so it cannot come after the bench ended. (1 s,
+    # not BENCH's 3 s: the resume runs those 7 again.)
+    one_worker = ["--workers", "1", "--duration", "1"]
+    first = _start(out, tmp_path, *one_worker)
     try:
         assert _wait_for(lambda: len(_records(out)) >= 1, 240, poll_s=0.02), \
             first.stderr.read()
@@ -91,8 +93,8 @@ def test_ctrl_c_keeps_what_finished_exits_130_and_a_resume_completes(tmp_path):
     assert "Traceback" not in err and "interrupted" in err
     kept = _records(out)
     assert 1 <= len(kept) < 8
-    resumed = subprocess.run([sys.executable, *BENCH, "--out", str(out)], cwd=tmp_path,
-                             capture_output=True, text=True, timeout=600)
+    resumed = subprocess.run([sys.executable, *BENCH, "--out", str(out), *one_worker],
+                             cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr
     assert f"resuming: {len(kept)} of 8 trials" in resumed.stderr
     assert len(_records(out)) == 8
