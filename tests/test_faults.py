@@ -219,8 +219,9 @@ def test_a_cell_through_the_engine_is_the_trial_run_alone(tmp_path):
 @pytest.mark.parametrize("flag, plant", [((), "kinematic"), (("--plant", "dynamic"), "dynamic")])
 def test_the_matrix_runs_on_the_kinematic_arm_unless_plant_says_otherwise(tmp_path, capsys,
                                                                           flag, plant):
+    # 0.3 s trials: which arm every row ran on is under test, not how the trials went.
     code = main([
-        "faults", "--methods", "pbvs", "--quick", "--duration", "1.0", "--workers", "0",
+        "faults", "--methods", "pbvs", "--quick", "--duration", "0.3", "--workers", "0",
         *flag, "--out", str(tmp_path),
     ])
     assert code == 0, capsys.readouterr().out
