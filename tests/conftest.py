@@ -1,7 +1,8 @@
 """Test tiers: every test is marked ``unit`` (numpy cores), ``systems`` (Drake systems and
 contexts, no whole trial) or ``closed_loop`` (a simulated trial, a sweep or a command run), by
-what its own source calls, so ``pytest -m unit`` runs the fast tier alone; ``.ci/run`` runs
-every tier."""
+what its own source calls (its fixtures' and its module's helpers' included), so ``pytest -m
+unit`` runs the fast tier alone; ``.ci/run`` runs every tier. The tests run slowest tier
+first, with xdist groups for the tests that share a module fixture or a ``shared_trial``."""
 
 import inspect
 import re
@@ -19,18 +20,33 @@ _SYSTEMS = re.compile(
 TIERS = ("unit", "systems", "closed_loop")
 
 
+_CALLED = re.compile(r"\b([A-Za-z_]\w*)\(")
+
+
 def _sources(item):
-    """The test function's source and its fixtures' (a fixture may run the trial)."""
+    """The test function's source, its fixtures' (a fixture may run the trial) and those of
+    the test module's own functions they call, and so on (a helper may run it)."""
     functions = [item.function]
     info = getattr(item, "_fixtureinfo", None)
     for definitions in (info.name2fixturedefs.values() if info else ()):
         functions += [d.func for d in definitions]
-    sources = []
-    for function in functions:
+    module = getattr(item, "module", None)
+    sources, seen = [], set()
+    while functions:
+        function = functions.pop()
+        if function in seen:
+            continue
+        seen.add(function)
         try:
-            sources.append(inspect.getsource(function))
+            source = inspect.getsource(function)
         except (OSError, TypeError):
-            pass
+            continue
+        sources.append(source)
+        for name in _CALLED.findall(source):
+            helper = getattr(module, name, None)
+            if (inspect.isfunction(helper) and module is not None
+                    and helper.__module__ == module.__name__):
+                functions.append(helper)
     return "\n".join(sources)
 
 

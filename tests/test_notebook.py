@@ -9,6 +9,7 @@ from ipykernel.kernelspec import write_kernel_spec
 from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
 import nbformat
+import pytest
 
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "dct_tracking.ipynb"
 SUMMARY = re.compile(r"^mixed_disturbance \[dct, seed 0\]: (SUCCESS|FAILURE), ", re.MULTILINE)
@@ -44,6 +45,7 @@ def test_saved_with_small_outputs_and_no_machine_path():
         assert not MACHINE_PATH.search(_text(cell.outputs)), cell.source[:80]
 
 
+@pytest.mark.closed_loop  # the notebook runs trials (its kernel; nothing here names them)
 def test_notebook_executes_in_short_mode(tmp_path, monkeypatch):
     # A kernel spec for this very interpreter, found first on JUPYTER_PATH, so that a
     # "python3" kernel installed elsewhere (user or system) cannot shadow it.
