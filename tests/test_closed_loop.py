@@ -14,21 +14,32 @@ CAP = 1.0472
 """The scenarios' joint speed cap (rad/s): pi/3 as the paper, rounded as the YAML writes it."""
 
 
-@pytest.fixture(scope="module")
-def mixed():
-    return simulate_trial(load_scenario(scenarios_dir() / "mixed_disturbance.yaml"), "dct")
+SHARED = pytest.mark.xdist_group("shared_trials")
+"""The tests of the trials ``shared_trial`` (tests/conftest.py) runs once for the suite."""
 
 
-@pytest.fixture(scope="module")
-def mixed_paper():
-    return simulate_trial(load_scenario(scenarios_dir() / "mixed_disturbance.yaml"), "dct-paper")
+@pytest.fixture
+def mixed(shared_trial):
+    return shared_trial("mixed_disturbance.yaml", "dct")
 
 
-@pytest.fixture(scope="module")
-def obstacle():
-    return simulate_trial(load_scenario(scenarios_dir() / "obstacle_arc.yaml"), "dct")
+@pytest.fixture
+def mixed_paper(shared_trial):
+    return shared_trial("mixed_disturbance.yaml", "dct-paper")
 
 
+OBSTACLE_TRIAL = "duration_s: 6.0"
+"""obstacle_arc's target stops at 4 s and dct settles about 3.4 s in: 6 s of its 12 s hold
+the grasp, the last second's error at rest and the arc over the wall. test_kinematic_arm's
+dynamic arm runs the same trial (one run for both, tests/conftest.py)."""
+
+
+@pytest.fixture
+def obstacle(shared_trial):
+    return shared_trial("obstacle_arc.yaml", "dct", OBSTACLE_TRIAL)
+
+
+@SHARED
 def test_mixed_disturbance_succeeds_without_controller_overshoot(mixed):
     m = mixed.metrics
     assert m.success
@@ -43,6 +54,7 @@ def test_mixed_disturbance_succeeds_without_controller_overshoot(mixed):
     assert m.ape < 0.05
 
 
+@SHARED
 def test_mixed_disturbance_respects_the_joint_speed_cap(mixed):
     assert load_scenario(scenarios_dir() / "mixed_disturbance.yaml").robot.max_joint_speed == CAP
     m = mixed.metrics
@@ -54,6 +66,7 @@ def test_mixed_disturbance_respects_the_joint_speed_cap(mixed):
     assert np.all(np.isfinite(mixed.series["commanded_velocity"]))
 
 
+@SHARED
 def test_mixed_disturbance_control_points_approach_the_goal_monotonically(mixed_paper):
     """The constraint points' distance to the goal of their own tick never grows (the goal
     the controller saw: the perceived one; ``dct-paper`` applies the rule to it directly,
@@ -77,6 +90,7 @@ def test_mixed_disturbance_control_points_approach_the_goal_monotonically(mixed_
     assert t[-1] == pytest.approx(12.0, abs=0.02)
 
 
+@SHARED
 def test_obstacle_scenario_arcs_over_the_wall(obstacle):
     m = obstacle.metrics
     assert m.success
@@ -105,6 +119,7 @@ def test_straight_line_to_the_grasp_would_hit_the_wall():
     assert inside.any()
 
 
+@SHARED
 def test_trial_outputs_are_written(mixed, tmp_path):
     write_trial_outputs(mixed, tmp_path)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
@@ -124,9 +139,10 @@ def test_trial_outputs_are_written(mixed, tmp_path):
 
 @pytest.mark.parametrize("method", ["dmp-goal-switch", "dct-classic-forcing", "dct-no-timescale"])
 def test_ablations_converge_on_a_static_target(method):
+    # 5 s: each settles within 3.8 s here (dct-classic-forcing the last), the grasp held after.
     scenario = load_scenario(
         scenarios_dir() / "mixed_disturbance.yaml",
-        overrides="{duration_s: 8.0, target: {motion: []}}",
+        overrides="{duration_s: 5.0, target: {motion: []}}",
     )
     m = simulate_trial(scenario, method).metrics
     assert m.success
