@@ -147,23 +147,31 @@ def test_the_readme_links_lead_to_files_that_exist():
         assert (REPO / link.split("#")[0]).exists(), link
 
 
-def test_the_readme_table_is_the_test_records_headline_table():
-    """The README's results table says what the record's generated ``headline.md`` says
-    (``dct-drake results tables RESULTS --headline``), row for row."""
-    record = REPO / "experiments" / "table1-test" / "learned_keypoints" / "headline.md"
+def test_the_readme_tables_are_the_test_records_headline_tables():
+    """The README's two results tables say what the record's generated ``headline.md`` files
+    say (``dct-drake results tables RESULTS --headline``), row for row: the first the
+    learned-keypoint profile's, the second the marker profile's."""
+    records = [REPO / "experiments" / "table1-test" / profile / "headline.md"
+               for profile in ("learned_keypoints", "marker")]
 
-    def rows(text, *, readme):
-        found = {}
+    def tables(text, *, readme):
+        found, current = [], None
         for line in text.splitlines():
             cells = [c.strip() for c in line.strip().strip("|").split("|")]
-            if len(cells) != 7 or not cells[0] or cells[0].startswith(("Method", "---")):
+            if not line.startswith("|") or len(cells) != 7:
+                current = None
                 continue
-            name = cells[0].split("`")[1] if readme else cells[0]
-            found[name] = cells[1:]
+            if cells[0] == "Method":
+                current = {}
+                found.append(current)
+            elif current is not None and not cells[0].startswith("---"):
+                current[cells[0].split("`")[1] if readme else cells[0]] = cells[1:]
         return found
 
-    readme = rows((REPO / "README.md").read_text(), readme=True)
-    generated = rows(record.read_text(), readme=False)
-    assert readme and set(readme) <= set(generated)
-    for method, cells in readme.items():
-        assert cells == generated[method], method
+    readme = tables((REPO / "README.md").read_text(), readme=True)
+    assert len(readme) == len(records)
+    for table, record in zip(readme, records):
+        (generated,) = tables(record.read_text(), readme=False)
+        assert table and set(table) <= set(generated), record
+        for method, cells in table.items():
+            assert cells == generated[method], (record, method)

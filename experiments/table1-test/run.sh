@@ -3,8 +3,8 @@
 # the paper's raw goal), the paper's 20 scenarios, the kinematic arm, 2 workers; the same
 # trials with every method on the raw goal (the credit table); then the tables, the paired
 # differences against dct, the settling bounds and the scorecard. ATTEMPTS (default 5, the
-# attempts run so far) per scenario; PROFILES (default: the learned-keypoint detector, the
-# one run so far) the detector profiles. A re-run resumes from the trials under out/.
+# attempts run so far) per scenario; PROFILES (default: both) the detector profiles. A re-run
+# resumes from the trials under out/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=experiments/table1-test
@@ -12,7 +12,7 @@ attempts=${ATTEMPTS:-5}
 methods=dct,dct-paper,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 raw_methods=dct,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 tables=()
-for profile in ${PROFILES:-learned_keypoints}; do
+for profile in ${PROFILES:-learned_keypoints marker}; do
   out=out/table1_test_$profile
   dest=$here/$profile
   mkdir -p "$dest"
