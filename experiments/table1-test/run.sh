@@ -31,4 +31,5 @@ for profile in ${PROFILES:-learned_keypoints marker}; do
     --methods "$raw_methods" --out "$dest/credit.md"
   tables+=(--table "$profile=$dest/results.csv")
 done
-dct-drake results scorecard "${tables[@]}" --out "$here/scorecard.md"
+dct-drake results scorecard "${tables[@]}" \
+  --obstacles heldout=experiments/obstacle-heldout-test/results.csv --out "$here/scorecard.md"
