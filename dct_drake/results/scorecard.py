@@ -190,10 +190,9 @@ def _obstacle_avoidance(rows, n_boot):
     ok = sum(1 for row in mine if succeeded(row))
     status = CONFIRMED if collided == 0 else CONTRADICTED
     others = []
-    for b in _baselines(rows):
+    for b in _baselines(rows):  # every one of them has trials in this table
         theirs = [row for row in rows if row["method"] == b]
-        if theirs:
-            others.append(f"{b} {sum(1 for r in theirs if r.get('collision'))}/{len(theirs)}")
+        others.append(f"{b} {sum(1 for r in theirs if r.get('collision'))}/{len(theirs)}")
     return Verdict(status=status, evidence=(
         f"`{OURS}` collided in {collided}/{len(mine)} trials, succeeded in {ok}/{len(mine)}; "
         f"collisions of the baselines: {', '.join(others) or 'none run'}"))
