@@ -46,13 +46,16 @@ from dct_drake.systems.sensing import pose_to_vector
 from dct_drake.trial import simulate_trial
 from dct_drake.work_cell import add_work_cell
 
-TICK_TARGET_US = 150.0
+TICK_TARGET_US = 1000.0
+"""Issue 25's goal for the controller tick with perception, amortized (us; moonshot 300)."""
 COMMANDER_TARGET_US = 400.0
 """Issue 24's goal for the commander's tick with its safety extras (us)."""
 SNAPSHOT_TIMES_S = (0.5, 1.0, 1.5, 2.0, 3.0)
 """Where the commander's tick is timed in a running trial (s)."""
 KINEMATIC_TARGET_VS_PLANT = 2.5
-DYNAMIC_TARGET_RTF = 6.0
+"""Issue 25: a kinematic trial's real-time factor over the bare dynamic plant's."""
+DYNAMIC_TARGET_VS_PLANT = 0.7
+"""Issue 25: a dynamic trial's over the bare plant's (the plant alone sets that ceiling)."""
 
 
 def _median_us(fn, repeats):
@@ -293,8 +296,8 @@ def main():
     plant, _, dyn, kin = (rtf[name] for name in runs)
     print(f"  kinematic / bare plant: {kin[0] / plant[0]:.2f} (CPU), {kin[1] / plant[1]:.2f} "
           f"(wall); target >= {KINEMATIC_TARGET_VS_PLANT}")
-    print(f"  dynamic: {dyn[0]:.1f}x (CPU), {dyn[1]:.1f}x (wall); target >= "
-          f"{DYNAMIC_TARGET_RTF:g}x")
+    print(f"  dynamic / bare plant: {dyn[0] / plant[0]:.2f} (CPU), {dyn[1] / plant[1]:.2f} "
+          f"(wall); target >= {DYNAMIC_TARGET_VS_PLANT}")
 
 
 if __name__ == "__main__":

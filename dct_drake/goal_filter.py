@@ -30,6 +30,7 @@ Written by hand (numpy): Drake has Kalman *design* (``SteadyStateKalmanFilter``)
 systems but no estimator on SE(3) with irregular sampling, and a full EKF buys nothing here.
 """
 
+import copy
 import dataclasses
 from dataclasses import dataclass
 import math
@@ -39,6 +40,18 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from dct_drake.poses import rotation_from_vector, rotation_vector
+
+
+def _copy_state(obj):
+    """A shallow copy of ``obj`` with its own arrays and lists: what ``update`` may change in
+    place (parameters and grids are shared, being never changed)."""
+    new = copy.copy(obj)
+    for name, value in vars(obj).items():
+        if isinstance(value, np.ndarray):
+            setattr(new, name, value.copy())
+        elif isinstance(value, list):
+            setattr(new, name, list(value))
+    return new
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -347,6 +360,7 @@ class NoiseCorrelationEstimator:
         self._diffs = []  # the last differences at one period
         self._D1 = None
         self._D2 = None
+        self._rho = None  # ``correlation`` of the current moments, once computed
         self.num_frames = 0
 
     def restart_differences(self):
@@ -365,9 +379,11 @@ class NoiseCorrelationEstimator:
         """rho (lag one frame period), 0 before ``ready``."""
         if not self.ready:
             return 0.0
-        ratio = float(np.median(self._D2 / np.maximum(self._D1, 1e-30)))
-        rho = float(np.interp(ratio, self._ratio_grid, self._rho_grid))
-        return min(rho, self.max_correlation)
+        if self._rho is None:
+            ratio = float(np.median(self._D2 / np.maximum(self._D1, 1e-30)))
+            rho = float(np.interp(ratio, self._ratio_grid, self._rho_grid))
+            self._rho = min(rho, self.max_correlation)
+        return self._rho
 
     @property
     def inflation(self):
@@ -420,6 +436,7 @@ class NoiseCorrelationEstimator:
             else:
                 self._D1 += alpha * (e1 * e1 - self._D1)
                 self._D2 += alpha * (e2 * e2 - self._D2)
+            self._rho = None
         self._diffs.append(d)
         del self._diffs[:-W - 1]
 
@@ -496,6 +513,15 @@ class GoalFilter:
         self.correlation = (correlation if correlation is not None
                             else NoiseCorrelationEstimator())
         self.reset()
+
+    def copy(self):
+        """An independent copy, for copy on write: updating it leaves this one as it is.
+        ``copy.deepcopy`` gives the same at several times the cost (it copies the
+        parameters and the correlation estimator's calibration grids too)."""
+        new = _copy_state(self)
+        for name in ("agile", "steady", "correlation"):
+            setattr(new, name, _copy_state(getattr(self, name)))
+        return new
 
     def reset(self):
         self.agile.reset()

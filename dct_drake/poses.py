@@ -52,6 +52,8 @@ def rotation_from_vector(r):
     r = np.asarray(r, dtype=float)
     if r.shape[-1:] != (3,) or r.ndim > 2:
         raise ValueError(f"r: expected shape (3,) or (n, 3), got {r.shape}")
+    if r.ndim == 1:
+        return _rotation_from_one_vector(r)
     x, y, z = r[..., 0], r[..., 1], r[..., 2]
     t2 = x * x + y * y + z * z
     theta = np.sqrt(t2)
@@ -80,6 +82,29 @@ def rotation_from_vector(r):
     return R
 
 
+def _rotation_from_one_vector(r):
+    """``rotation_from_vector`` of one (3,) vector on scalars: the same operations in the same
+    order, numpy's own sin and sqrt included, so the same bits (tests/test_poses.py), at a
+    tenth of the cost of numpy's per-call overhead on 0-d arrays."""
+    x, y, z = float(r[0]), float(r[1]), float(r[2])
+    t2 = x * x + y * y + z * z
+    theta = float(np.sqrt(t2))
+    if theta < _SMALL_ANGLE:
+        a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
+        b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+    else:
+        a = float(np.sin(theta)) / theta
+        b = 2.0 * float(np.sin(0.5 * theta) ** 2) / (theta * theta)
+    cos_t = 1.0 - b * t2
+    ax, ay, az = a * x, a * y, a * z
+    bx, by = b * x, b * y
+    return np.array([
+        [cos_t + bx * x, bx * y - az, bx * z + ay],
+        [bx * y + az, cos_t + by * y, by * z - ax],
+        [bx * z - ay, by * z + ax, cos_t + b * z * z],
+    ])
+
+
 def rotation_matrix_from_vector(r) -> RotationMatrix:
     """exp([r]x) of one rotation vector r = angle * axis (rad), as a ``RotationMatrix``: the
     reference, Drake's angle-axis rotation. ``rotation_from_vector`` is its vectorized fast
@@ -104,8 +129,8 @@ def rotation_vector(R):
     R = _as_matrix(R)
     if R.shape[-2:] != (3, 3) or R.ndim > 3:
         raise ValueError(f"R: expected shape (3, 3) or (n, 3, 3), got {R.shape}")
-    single = R.ndim == 2
-    R = R.reshape(-1, 3, 3)
+    if R.ndim == 2:
+        return _rotation_vector_of_one(R)
     v = 0.5 * np.stack(
         [R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=-1
     )
@@ -131,7 +156,33 @@ def rotation_vector(R):
         axis = col / np.linalg.norm(col, axis=-1, keepdims=True)
         sign = np.where(np.einsum("ij,ij->i", axis, v[large]) < 0.0, -1.0, 1.0)
         r[large] = (sign * theta[large])[:, None] * axis
-    return r[0] if single else r
+    return r
+
+
+def _rotation_vector_of_one(R):
+    """``rotation_vector`` of one (3, 3) matrix on scalars: the same operations in the same
+    order, numpy's own arctan2 and sqrt included, so the same bits (tests/test_poses.py),
+    without numpy's per-call overhead on length-1 arrays (a filter update takes several)."""
+    v0 = 0.5 * (float(R[2, 1]) - float(R[1, 2]))
+    v1 = 0.5 * (float(R[0, 2]) - float(R[2, 0]))
+    v2 = 0.5 * (float(R[1, 0]) - float(R[0, 1]))
+    sin_t = float(np.sqrt(v0 * v0 + v1 * v1 + v2 * v2))
+    cos_t = 0.5 * (float(R[0, 0]) + float(R[1, 1]) + float(R[2, 2]) - 1.0)
+    theta = float(np.arctan2(sin_t, cos_t))
+    if theta > 0.5 * np.pi:
+        B = 0.5 * (R + R.T) - cos_t * np.eye(3)
+        i = int(np.argmax(np.diagonal(B)))
+        c0, c1, c2 = float(B[0, i]), float(B[1, i]), float(B[2, i])
+        n = float(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2))
+        a0, a1, a2 = c0 / n, c1 / n, c2 / n
+        st = (-theta if a0 * v0 + a1 * v1 + a2 * v2 < 0.0 else theta)
+        return np.array([st * a0, st * a1, st * a2])
+    if theta < _SMALL_ANGLE:
+        t2 = theta * theta
+        scale = 1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0
+    else:
+        scale = theta / (1.0 if sin_t == 0.0 else sin_t)
+    return np.array([scale * v0, scale * v1, scale * v2])
 
 
 def rpy_from_rotation(R):

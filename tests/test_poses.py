@@ -69,6 +69,22 @@ def test_rotation_from_vector_matches_drake(rotations):
     np.testing.assert_array_equal(poses.rotation_from_vector(np.zeros(3)), np.eye(3))
 
 
+def test_the_single_overloads_match_drake_at_every_special_angle(rotations):
+    # One matrix or one vector takes a scalar path of its own (the goal filter's per-frame
+    # calls); it must agree with Drake as the batch does, on every branch of the formulas.
+    for Ri in rotations:
+        r = poses.rotation_vector(Ri.matrix())
+        assert r.shape == (3,)
+        r_drake = _drake_rotation_vector(Ri)
+        error = np.linalg.norm(r - r_drake)
+        if np.linalg.norm(r_drake) > np.pi - 1e-14:
+            error = min(error, np.linalg.norm(r + r_drake))
+        assert error < TOL
+        R = poses.rotation_from_vector(r_drake)
+        assert R.shape == (3, 3)
+        assert np.abs(R - Ri.matrix()).max() < TOL
+
+
 def test_rpy_matches_drake_roll_pitch_yaw(rotations):
     # Away from gimbal lock each angle is well conditioned and must match Drake's.
     rpy_drake = np.array([RollPitchYaw(Ri).vector() for Ri in rotations])

@@ -599,3 +599,36 @@ def test_eta_hold_delays_each_speed_up_by_its_ticks_on_a_reach():
         assert not previous or i - previous[-1] >= 4, (held, i)
     first_free_fall = next(i for i in range(1, len(free)) if free[i] < free[i - 1])
     assert falls[0] >= first_free_fall
+
+
+def test_a_goal_filter_copy_is_independent_and_continues_as_the_original_would():
+    # Copy on write (``GoalFilterSystem``): updating a copy leaves the original untouched,
+    # and a copy taken mid-run then fed the same frames ends bit for bit where the original
+    # does, the correlation estimator's moments included (they are updated in place).
+    rng = np.random.default_rng(5)
+    frames = []
+    for k in range(120):
+        t = k / 30.0
+        rpy = RollPitchYaw(0.01 * rng.normal(size=3) + [0.0, 0.0, 0.05 * min(t, 2.0)])
+        p = np.array([0.5, 0.1 * min(t, 2.0), 0.3]) + rng.normal(0.0, 0.002, 3)
+        frames.append((t, RigidTransform(rpy, p)))
+    original = GoalFilter(correlated_noise=True, maneuver_agreement=True, disagreement_frames=5)
+    for t, X in frames[:80]:
+        original.update(t, X)
+    assert original.correlation.ready
+    before = original.predict(frames[79][0])
+    D1 = original.correlation._D1.copy()
+    copy = original.copy()
+    for t, X in frames[80:]:
+        copy.update(t, X)
+    after = original.predict(frames[79][0])
+    np.testing.assert_array_equal(after.X.GetAsMatrix34(), before.X.GetAsMatrix34())
+    np.testing.assert_array_equal(original.correlation._D1, D1)
+    assert original.correlation.num_frames < copy.correlation.num_frames
+    for t, X in frames[80:]:
+        original.update(t, X)
+    end_o, end_c = original.predict(4.0), copy.predict(4.0)
+    np.testing.assert_array_equal(end_o.X.GetAsMatrix34(), end_c.X.GetAsMatrix34())
+    np.testing.assert_array_equal(end_o.V, end_c.V)
+    np.testing.assert_array_equal(end_o.sigma, end_c.sigma)
+    assert original.num_restarts == copy.num_restarts

@@ -20,7 +20,6 @@ else.
 and the LCM controller process (``dct_drake.hardware``) both call it.
 """
 
-import copy
 from dataclasses import dataclass
 import functools
 
@@ -102,7 +101,7 @@ class GoalFilterSystem(LeafSystem):
             return
         if not np.all(np.isfinite(M)):
             return
-        goal_filter = copy.deepcopy(goal_filter)
+        goal_filter = goal_filter.copy()
         t_capture = self._capture_time(context.get_time())
         if goal_filter.last_time is not None:
             # Never before the last measurement (a frame delivered out of schedule).
