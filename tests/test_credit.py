@@ -109,3 +109,16 @@ def test_our_own_variants_are_not_the_best_baseline_and_the_command_leaves_out_o
                               methods="dct,pbvs,ibvs", ours="dct", out=None)
     assert credit_main(args) == 0, capsys.readouterr().err
     assert "dct-paper" not in capsys.readouterr().out
+
+
+def test_the_best_baseline_is_picked_from_every_baseline_of_the_filtered_run():
+    # predictive has no raw run and is not among --methods, but it is the faster baseline
+    # at the same SR: the pick must not miss it.
+    filtered, raw = _runs()
+    filtered += [dict(r, method="predictive", duration_s=4.0) for r in filtered
+                 if r["method"] == "pbvs"]
+    text = format_credit_table(filtered, raw, methods=["dct", "pbvs", "ibvs"], n_boot=200)
+    assert "best filtered baseline (predictive: of pbvs, ibvs, predictive," in text
+    (ours,) = [line for line in text.splitlines() if line.startswith("| dct | predictive |")]
+    assert "**+0.50** [+0.50, +0.50] (6/6)" in ours
+    assert "| predictive | predictive (raw) |" not in text

@@ -9,7 +9,9 @@ are renamed ``"<method> (raw)"`` so both fit one table.
 - *What the filter buys*: each method on the filtered goal minus itself on the raw goal.
 - *What ours buys*: ``ours`` minus the best filtered baseline, the baseline picked by a rule
   fixed before any table: the highest success rate, then the shorter mean settling time over
-  its successful trials.
+  its successful trials. Every baseline of the filtered run is a candidate, whether or not
+  the raw run has it: restricting the pick to the methods of the first part would let a
+  missing raw run hide the strongest baseline.
 """
 
 import math
@@ -67,9 +69,14 @@ def _row(rows, method, reference, metrics, n_boot, seed):
 def format_credit_table(filtered, raw, *, methods, ours="dct", metrics=CREDIT_METRICS,
                         n_boot=10000, seed=0):
     """The credit table (markdown) of the two runs' rows for ``methods``; ``ours`` is
-    compared with the best of the other methods on the filtered goal."""
-    # The rows of ``methods`` only: a Table I run also holds dct-paper, on the raw goal.
-    filtered = [row for row in filtered if row["method"] in methods]
+    compared with the best baseline of the filtered run, among all its baselines (those
+    without a raw run too: the comparison needs none)."""
+    candidates = [m for m in dict.fromkeys(row["method"] for row in filtered)
+                  if m != ours and is_baseline(m)]
+    best = best_baseline(filtered, candidates=candidates)
+    # The rows of ``methods`` (and the best) only: a Table I run also holds dct-paper, on
+    # the raw goal.
+    filtered = [row for row in filtered if row["method"] in methods or row["method"] == best]
     raw = [row for row in raw if row["method"] in methods]
     rows = credit_rows(filtered, raw)
     headers = [PAIRED_COLUMNS.get(m, PairedColumn(header=m, name=m)).header for m in metrics]
@@ -80,10 +87,9 @@ def format_credit_table(filtered, raw, *, methods, ours="dct", metrics=CREDIT_ME
         if any(r["method"] == method for r in filtered) and any(
                 r["method"] == method for r in raw):
             lines.append(_row(rows, method, method + RAW_SUFFIX, metrics, n_boot, seed))
-    baselines = [m for m in methods if m != ours and is_baseline(m)]
-    best = best_baseline(filtered, candidates=baselines)
-    lines += ["", f"What {ours} buys over the best filtered baseline ({best}: the highest SR, "
-              "then the shorter mean Dur. of its successes):", ""] + head
+    lines += ["", f"What {ours} buys over the best filtered baseline ({best}: of "
+              f"{', '.join(candidates)}, the highest SR, then the shorter mean Dur. of its "
+              "successes):", ""] + head
     lines.append(_row(rows, ours, best, metrics, n_boot, seed))
     lines += ["", "Each cell: the mean paired difference, its 95 % scenario-clustered bootstrap "
               f"interval ({n_boot} resamples), (pairs used / trials paired); bold where the "
