@@ -6,9 +6,11 @@ time of the successes; a tie left after that goes to the default then in force (
 """
 
 import argparse
-import csv
 from pathlib import Path
 import statistics
+
+from dct_drake.sweep.statistics import succeeded
+from dct_drake.sweep.store import read_results_csv, write_table
 
 DEFAULT_M = 0.04
 
@@ -25,19 +27,16 @@ def main():
     rows, summary = [], []
     for folder in sorted(args.folders, key=_margin):
         margin = _margin(folder)
-        with open(Path(folder) / "results.csv", newline="") as f:
-            mine = [dict(row, detour_margin_m=margin) for row in csv.DictReader(f)]
+        mine = [dict(row, detour_margin_m=margin)
+                for row in read_results_csv(Path(folder) / "results.csv")]
         rows += mine
-        ok = [r for r in mine if r["success"] == "True"]
-        collided = sum(r["collision"] == "True" for r in mine)
-        durations = [float(r["duration_s"]) for r in ok]
-        clearance = min(float(r["min_obstacle_distance_m"]) for r in mine)
+        ok = [r for r in mine if succeeded(r)]
+        collided = sum(bool(r["collision"]) for r in mine)
+        durations = [r["duration_s"] for r in ok]
+        clearance = min(r["min_obstacle_distance_m"] for r in mine)
         summary.append((margin, len(ok), len(mine), collided,
                         statistics.mean(durations) if durations else float("inf"), clearance))
-    with open(args.csv, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_table(args.csv, rows)
     best = min(summary, key=lambda s: (-s[1], s[3], round(s[4], 2), s[0] != DEFAULT_M, s[0]))
     print("| margin (m) | SR | collisions | Dur. (s) | min. clearance (mm) |")
     print("|---:|---:|---:|---:|---:|")
