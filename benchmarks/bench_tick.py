@@ -23,7 +23,8 @@ Prints, for the paper's method on the mixed-disturbance scenario:
    and of a kinematic-mode trial, as CPU time and as wall time (on a shared machine the CPU figure
    is the steadier).
 
-    python benchmarks/bench_tick.py [--repeats 300] [--trials 3] [--duration 15] [--ticks-only]
+    python benchmarks/bench_tick.py [--repeats 300] [--trials 3] [--duration 15]
+        [--ticks-only | --no-rtf]
 """
 
 import argparse
@@ -35,6 +36,7 @@ import time
 
 import numpy as np
 
+from pydrake.common.value import Value
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
@@ -142,15 +144,18 @@ def _tick_pieces(scenario, repeats):
     t = root.get_time()
     X_WGoal = goal_filter.GetInputPort("X_WGoal").Eval(filter_context)
 
+    # The tick is a cache entry: its Eval would return the cached value after the first
+    # call, so the calc itself is timed.
+    tick_value = Value[object](None)
+
     def tracker_tick():
-        tracker._cache = (None, None)  # the tick memoizes its result per time and state
-        tracker._tick(tracker_context)
+        tracker._calc_tick(tracker_context, tick_value)
 
     share = scenario.perception.frame_rate_hz / scenario.control_rate_hz
     controller_rows = [
         ("goal filter: estimate at the present", 1.0, lambda: kalman.predict(t)),
         ("goal filter: measurement update (copy on write)", share,
-         lambda: copy.deepcopy(kalman).update(t + 0.01, X_WGoal)),
+         lambda: kalman.copy().update(t + 0.01, X_WGoal)),
         ("tracker tick (eta, rollouts, rule, twist)", 1.0, tracker_tick),
         ("feed-forward pose law", 1.0, lambda: law._calc_velocity(law_context, velocity)),
         ("differential IK + safety layer (update)", 1.0,
@@ -223,6 +228,8 @@ def main():
     parser.add_argument("--duration", type=float, default=15.0, help="simulated s (default 15)")
     parser.add_argument("--ticks-only", action="store_true",
                         help="only the commanders' tick (section 1b)")
+    parser.add_argument("--no-rtf", action="store_true",
+                        help="sections 1-3 only (no callback counts, no real-time factors)")
     args = parser.parse_args()
     base = load_scenario(
         scenarios_dir() / "mixed_disturbance.yaml", overrides=f"duration_s: {args.duration}"
@@ -265,6 +272,8 @@ def main():
     ticks = args.duration * base.control_rate_hz
     print(f"  {'whole loop per tick (kinematic AdvanceTo, CPU)':<52s} {'':8s} "
           f"{1e6 * cpu / ticks:9.1f}   (loggers, collision, Drake's event dispatch included)")
+    if args.no_rtf:
+        return
 
     print(f"\nPython callbacks from the Simulator ({args.duration:g} s simulated, 'dct'):")
     counts = {}
