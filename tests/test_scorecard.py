@@ -70,11 +70,18 @@ def test_an_interval_across_zero_is_not_shown():
 
 
 def test_success_claim_reports_mcnemar_counts():
-    # pbvs fails attempt 0 of every scenario, dct never: b / c = 4 / 0, p = 2 / 2**4.
+    # pbvs fails half the trials, alternating over scenarios and attempts, dct none:
+    # b / c = 8 / 0, p = 2 / 2**8. A resample avoids every failure only by drawing even
+    # scenarios and odd attempts alone (or the reverse): 2 / 256 < 2.5 %.
+    rows = _rows({"dct": {}, "pbvs": {"success": lambda i, a: (i + a) % 2 == 1}}, attempts=4)
+    v = _verdict(rows, "Higher success rate")
+    assert "pbvs b/c 8/0 p=0.0078" in v.evidence
+    assert v.status == sc.CONFIRMED
+    # Failing attempt 0 of every scenario is one draw of that attempt's camera noise: the
+    # interval, resampling attempts too, reaches 0.
     rows = _rows({"dct": {}, "pbvs": {"success": lambda i, a: a != 0}})
     v = _verdict(rows, "Higher success rate")
-    assert "pbvs b/c 4/0 p=0.12" in v.evidence
-    assert v.status == sc.CONFIRMED  # every scenario's difference is +1/3: a zero-width interval
+    assert "pbvs b/c 4/0 p=0.12" in v.evidence and v.status == sc.NOT_SHOWN
 
 
 def test_paper_accuracy_is_judged_on_the_mean_over_successes():
@@ -100,10 +107,11 @@ def test_baseline_specific_claims_compare_that_baseline_with_ours():
     assert _verdict(rows, "The OMPL planners (our `global-plan`) respond more slowly"
                     ).status == sc.CONFIRMED
     # global-plan's peak error is 12 mm in attempt 0 of each scenario, 6 mm in the two others;
-    # ours 8 mm in each: the same mean, though 4 of its trials peak above 10 mm and none of ours.
+    # ours 8 mm in each: the same mean, though 4 of its trials peak above 10 mm and none of ours
+    # (the interval spans the attempts' draws: 6 - 8 to 12 - 8 mm).
     v = _verdict(rows, "The OMPL planners (our `global-plan`) have larger errors")
     assert v.status == sc.NOT_SHOWN
-    assert "+0.00 [+0.00, +0.00] mm" in v.evidence and "global-plan 4/12, dct 0/12" in v.evidence
+    assert "+0.00 [-2.00, +4.00] mm" in v.evidence and "global-plan 4/12, dct 0/12" in v.evidence
     # predictive is absent from this table.
     assert _verdict(rows, "TSCTO").status == sc.UNTESTABLE
 

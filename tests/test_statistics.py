@@ -1,5 +1,5 @@
-"""Paired differences with scenario-clustered bootstrap intervals, McNemar's exact test, the
-"first" rule and their table (``dct_drake.sweep.statistics``, ``tables``), on hand-made rows."""
+"""Paired differences with bootstrap intervals over scenarios and attempts, McNemar's exact
+test, the "first" rule and their table (``dct_drake.sweep.statistics``, ``tables``), on hand-made rows."""
 
 import itertools
 import math
@@ -41,17 +41,28 @@ def _pairs(differences, *, metric="duration_s", base=5.0):
 
 
 def _enumerated(differences):
-    """The exact distribution of the clustered bootstrap mean: every ordered draw of K of the
-    K scenarios, equally likely; returns (values, probabilities), values sorted."""
-    clusters = list(differences.values())
-    k = len(clusters)
-    means = {}
-    for draw in itertools.product(range(k), repeat=k):
-        values = [v for i in draw for v in clusters[i]]
-        mean = round(sum(values) / len(values), 12)
-        means[mean] = means.get(mean, 0) + 1 / k**k
+    """The exact distribution of the crossed bootstrap mean (``crossed_bootstrap_means``):
+    every ordered draw of K of the K scenarios and of A of the A attempts, equally likely, a
+    value weighing its scenario's count times its attempt's; draws that meet in no value are
+    redrawn (conditioned away). ``differences``: ``{scenario: [difference per attempt]}``.
+    Returns (values, probabilities), values sorted."""
+    cells = {(s, a): v for s, values in differences.items() for a, v in enumerate(values)}
+    scenarios = list(differences)
+    attempts = sorted({a for _, a in cells})
+    k, n = len(scenarios), len(attempts)
+    means, total = {}, 0.0
+    for rows in itertools.product(range(k), repeat=k):
+        for columns in itertools.product(range(n), repeat=n):
+            weights = {key: rows.count(scenarios.index(key[0])) * columns.count(key[1])
+                       for key in cells}
+            w = sum(weights.values())
+            if w == 0:
+                continue
+            mean = round(sum(weights[key] * cells[key] for key in cells) / w, 12)
+            means[mean] = means.get(mean, 0.0) + 1.0
+            total += 1.0
     values = sorted(means)
-    return np.array(values), np.array([means[v] for v in values])
+    return np.array(values), np.array([means[v] / total for v in values])
 
 
 def _quantile(values, probabilities, q):
@@ -60,32 +71,40 @@ def _quantile(values, probabilities, q):
 
 
 def test_two_by_two_bootstrap_matches_its_enumerated_distribution():
-    # Scenario a: differences 1 and 3 (mean 2); b: 6 and 10 (mean 8). A resample draws (a, a),
-    # (b, b) with probability 1/4 each (means 2 and 8) and a and b with 1/2 (mean 5).
+    # Scenario a: differences 1 and 3 (attempts 0, 1); b: 6 and 10. Resampling scenarios alone,
+    # a resample draws (a, a), (b, b) with probability 1/4 each (means 2 and 8) and a and b
+    # with 1/2 (mean 5). Resampling the attempts too, (a, a) with attempts (0, 0) is the mean
+    # 1, with probability 1/16, and (b, b) with (1, 1) is 10: the tails reach 1 and 10.
     differences = {"a": [1.0, 3.0], "b": [6.0, 10.0]}
-    d = st.paired_difference(_pairs(differences), method="m", reference="r",
-                             metric="duration_s")
-    assert (d.mean, d.pairs, d.clusters, d.dropped) == (5.0, 4, 2, 0)
-    assert (d.low, d.high) == pytest.approx((2.0, 8.0))
-    values, probabilities = _enumerated(differences)
-    np.testing.assert_allclose(values, [2.0, 5.0, 8.0])
-    np.testing.assert_allclose(probabilities, [0.25, 0.5, 0.25])
     means = st.cluster_bootstrap_means([1, 3, 6, 10], ["a", "a", "b", "b"], n_boot=20000,
                                        seed=1)
     # 4 standard errors of a proportion near 1/2 over 20000 resamples: 0.014.
-    for value, probability in zip(values, probabilities):
+    for value, probability in ((2.0, 0.25), (5.0, 0.5), (8.0, 0.25)):
         assert np.mean(np.isclose(means, value)) == pytest.approx(probability, abs=0.014)
-    # A 40 % interval lies inside the middle atom (CDF 0.25 .. 0.75): it is [5, 5].
-    narrow = st.paired_difference(_pairs(differences), method="m", reference="r",
-                                  metric="duration_s", confidence=0.4)
-    assert (narrow.low, narrow.high) == pytest.approx((5.0, 5.0))
+    d = st.paired_difference(_pairs(differences), method="m", reference="r",
+                             metric="duration_s")
+    assert (d.mean, d.pairs, d.clusters, d.dropped) == (5.0, 4, 2, 0)
+    assert (d.low, d.high) == pytest.approx((1.0, 10.0))
+    values, probabilities = _enumerated(differences)
+    assert probabilities[0] == pytest.approx(1 / 16) and values[0] == 1.0
+    crossed = st.crossed_bootstrap_means([1, 3, 6, 10], ["a", "a", "b", "b"], [0, 1, 0, 1],
+                                         n_boot=20000, seed=1)
+    for value, probability in zip(values, probabilities):
+        assert np.mean(np.isclose(crossed, value)) == pytest.approx(probability, abs=0.014)
+    # The exact CDF: 1/16 at 1, 3/16 at 2, 4/16 at 3, 6/16 at 3.5, 10/16 at 5 (the mean 5:
+    # both scenarios drawn once and both attempts once, 1/2 x 1/2), 11/16 at 6, 13/16 at 6.5.
+    # A 20 % interval lies inside the atom at 5; a 40 % one reaches 3.5 and 6.5.
+    for confidence, interval in ((0.2, (5.0, 5.0)), (0.4, (3.5, 6.5))):
+        d = st.paired_difference(_pairs(differences), method="m", reference="r",
+                                 metric="duration_s", confidence=confidence)
+        assert (d.low, d.high) == pytest.approx(interval)
 
 
 def test_three_unequal_scenarios_bootstrap_percentiles_match_the_enumeration():
     differences = {"a": [0.0], "b": [3.0, 5.0], "c": [12.0]}
     values, probabilities = _enumerated(differences)
     cdf = np.cumsum(probabilities)
-    for confidence in (0.6, 0.8, 0.95):
+    for confidence in (0.45, 0.8, 0.96):
         tails = np.array([(1 - confidence) / 2, (1 + confidence) / 2])
         # The percentiles are well inside an atom of the exact distribution (no CDF step
         # within 5 Monte-Carlo standard errors of them at 10000 resamples), so the estimate is
@@ -101,11 +120,17 @@ def test_three_unequal_scenarios_bootstrap_percentiles_match_the_enumeration():
 
 
 def test_bootstrap_is_deterministic_per_seed_and_identical_clusters_have_no_spread():
-    rows = _pairs({"a": [1.0, 2.0], "b": [1.0, 2.0], "c": [1.0, 2.0]})
+    rows = _pairs({"a": [1.5, 1.5], "b": [1.5, 1.5], "c": [1.5, 1.5]})
     d = st.paired_difference(rows, method="m", reference="r", metric="duration_s")
     assert d.mean == pytest.approx(1.5)
     assert d.high - d.low == pytest.approx(0.0, abs=1e-12)
     assert d.low == pytest.approx(1.5)
+    # Identical scenarios whose attempts differ alike: the spread is the attempts' alone
+    # (draws (0, 0), (0, 1), (1, 1) of the two attempts: means 1, 1.5, 2).
+    rows = _pairs({"a": [1.0, 2.0], "b": [1.0, 2.0], "c": [1.0, 2.0]})
+    d = st.paired_difference(rows, method="m", reference="r", metric="duration_s")
+    assert d.mean == pytest.approx(1.5)
+    assert (d.low, d.high) == pytest.approx((1.0, 2.0))
     rows = _pairs({"a": [1.0, 2.0], "b": [4.0], "c": [-3.0, 0.5], "d": [7.0]})
     once = st.paired_difference(rows, method="m", reference="r", metric="duration_s", seed=7)
     again = st.paired_difference(rows[::-1], method="m", reference="r", metric="duration_s",
@@ -141,6 +166,45 @@ def test_clustering_widens_the_interval_of_correlated_attempts():
     # sd of the mean is sd/sqrt(40) against about sd/sqrt(4).
     assert d.high - d.low > 2.5 * (naive[1] - naive[0])
     assert naive[0] > 0.0 > d.low  # per trial it would wrongly exclude 0
+
+
+def test_noise_shared_by_an_attempt_across_scenarios_widens_the_interval():
+    # The camera noise of attempt a is the same in every scenario: here each attempt shifts
+    # every scenario's difference alike (8 attempt effects, 20 scenarios). Resampling
+    # scenarios alone sees 20 scenarios of the same mean and a narrow interval that excludes
+    # 0; resampling the attempts too sees that there are only 8 draws of the noise.
+    rng = np.random.default_rng(2)
+    effects = np.array([-1.0, 1.2, -0.8, 0.9, 1.1, -0.7, 0.6, 0.3])
+    differences = {f"s{i}": list(effects + 0.05 * rng.standard_normal(len(effects)))
+                   for i in range(20)}
+    values = [v for vs in differences.values() for v in vs]
+    scenarios = [s for s, vs in differences.items() for _ in vs]
+    attempts = [a for vs in differences.values() for a in range(len(vs))]
+    by_scenario = st.percentile_interval(
+        st.cluster_bootstrap_means(values, scenarios, n_boot=10000, seed=0), 0.95)
+    d = st.paired_difference(_pairs(differences), method="m", reference="r",
+                             metric="duration_s")
+    assert d.mean == pytest.approx(np.mean(values))
+    assert by_scenario[0] > 0.0 > d.low
+    assert d.high - d.low > 10 * (by_scenario[1] - by_scenario[0])
+    # The attempts' own bootstrap (8 means, resampled) is about what the crossed one gives.
+    attempt_only = st.percentile_interval(
+        st.cluster_bootstrap_means(values, attempts, n_boot=10000, seed=0), 0.95)
+    assert (d.low, d.high) == pytest.approx(attempt_only, abs=0.1)
+
+
+def test_with_one_attempt_the_crossed_bootstrap_is_the_scenario_bootstrap():
+    values, scenarios = [1.0, 2.0, 4.0, -3.0, 0.5, 7.0], list("aabccd")
+    np.testing.assert_allclose(
+        st.crossed_bootstrap_means(values, scenarios, [0] * 6, n_boot=500, seed=4),
+        st.cluster_bootstrap_means(values, scenarios, n_boot=500, seed=4))
+
+
+def test_a_resample_of_no_value_is_drawn_again():
+    # a has only attempt 0, b only attempt 1: a draw of (a, a) with (1, 1) meets no value.
+    means = st.crossed_bootstrap_means([1.0, 5.0], ["a", "b"], [0, 1], n_boot=4000, seed=0)
+    assert len(means) == 4000 and np.all(np.isfinite(means))
+    assert set(np.round(means, 9)) == {1.0, 3.0, 5.0}
 
 
 def test_failed_and_raised_trials_drop_their_pairs_and_are_counted():
@@ -209,16 +273,18 @@ def test_mcnemar_exact_p_values_by_hand():
 def _three_methods():
     """best is faster than fast by about 1 s and than slow by 3 s in every scenario (a little
     spread); fast beats slow too. On success, best always succeeds, the others fail one
-    attempt in two."""
+    trial in two, alternating over scenarios and attempts (failures that fell on the same
+    attempts in every scenario would be one attempt's noise, which the crossed bootstrap
+    rightly counts once per attempt)."""
     rows = []
     for i, scenario in enumerate("abcdef"):
         for attempt in range(4):
             jitter = 0.1 * ((i + attempt) % 3)
             rows.append(_row("best", scenario, attempt, duration_s=3.0 + jitter))
             rows.append(_row("fast", scenario, attempt, duration_s=4.0 + jitter * 2,
-                             success=attempt % 2 == 0))
+                             success=(i + attempt) % 2 == 0))
             rows.append(_row("slow", scenario, attempt, duration_s=6.0 + jitter,
-                             success=attempt % 2 == 1))
+                             success=(i + attempt) % 2 == 1))
     return rows
 
 
@@ -261,7 +327,10 @@ def test_paired_table_shows_intervals_pairs_mcnemar_and_the_first():
     # PE equal everywhere: a zero difference, not bold, over the 12 pairs.
     assert fast[2] == "+0.00 [+0.00, +0.00] (12/24)"
     # SR: fast succeeds 12 of 24, best 24: -50 pp; b / c = 0 / 12, p = 2 / 2^12.
-    assert fast[5].startswith("**-50.0** [-50.0, -50.0] (24/24)")
+    d = st.paired_difference(rows, method="fast", reference="best", metric="success",
+                             n_boot=2000)
+    assert fast[5] == f"**-50.0** [{100 * d.low:+.1f}, {100 * d.high:+.1f}] (24/24)"
+    assert d.high < 0
     assert fast[6:] == ["0 / 12", f"{2 / 4096:.3g}"]
     assert "best" not in cells
     text = "\n".join(lines)
@@ -297,7 +366,7 @@ def test_tables_say_the_split_and_refuse_mixed_splits(tmp_path, capsys):
     assert "Split: **test**" in out and "| best | other | 1 | 1 |" in out
 
 
-def test_headline_table_gives_sr_with_a_scenario_clustered_interval_and_the_essentials():
+def test_headline_table_gives_sr_with_a_clustered_interval_and_the_essentials():
     from dct_drake.sweep.tables import format_headline_table
 
     # m: every trial of s0 and s1 succeeds, none of s2 or s3 (SR 50 %; resampling scenarios,

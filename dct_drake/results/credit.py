@@ -3,8 +3,8 @@ the best filtered baseline.
 
 Two runs of the same trials (same scenarios, attempts and split; one with the filtered goal,
 one with ``--estimator raw``) are paired trial by trial (``statistics.paired_difference``:
-scenario-clustered bootstrap intervals; ``mcnemar_exact`` on success). The raw run's methods
-are renamed ``"<method> (raw)"`` so both fit one table.
+bootstrap intervals over scenarios and attempts; ``mcnemar_exact`` on success). The raw
+run's methods are renamed ``"<method> (raw)"`` so both fit one table.
 
 - *What the filter buys*: each method on the filtered goal minus itself on the raw goal.
 - *What ours buys*: ``ours`` minus the best filtered baseline, the baseline picked by a rule
@@ -91,8 +91,9 @@ def format_credit_table(filtered, raw, *, methods, ours="dct", metrics=CREDIT_ME
               f"{', '.join(candidates)}, the highest SR, then the shorter mean Dur. of its "
               "successes):", ""] + head
     lines.append(_row(rows, ours, best, metrics, n_boot, seed))
-    lines += ["", "Each cell: the mean paired difference, its 95 % scenario-clustered bootstrap "
-              f"interval ({n_boot} resamples), (pairs used / trials paired); bold where the "
+    lines += ["", "Each cell: the mean paired difference, its 95 % bootstrap interval over "
+              f"scenarios and attempts ({n_boot} resamples), (pairs used / trials paired); "
+              "bold where the "
               "interval excludes 0. b / c: trials only the first / only the second succeeded; "
               "McNemar's exact two-sided p."]
     return "\n".join(lines) + "\n"

@@ -2,8 +2,8 @@
 tables with the paired statistics every table uses.
 
 A claim is judged per table (a ``results.csv``: a profile's Table I, or the obstacle suite) from
-paired differences against ``dct`` (``statistics.paired_difference``: scenario-clustered
-bootstrap 95 % intervals; ``mcnemar_exact`` on success):
+paired differences against ``dct`` (``statistics.paired_difference``: bootstrap 95 %
+intervals over scenarios and attempts; ``mcnemar_exact`` on success):
 
 - **confirmed**: every comparison the claim makes has its interval on the claimed side of 0;
 - **contradicted**: at least one has its interval on the other side;
@@ -270,7 +270,8 @@ def format_scorecard(tables, *, obstacle_tables=(), n_boot=10000):
                          f"| {v.evidence} |")
     lines += [
         "",
-        f"Confirmed: every comparison's scenario-clustered 95 % interval ({n_boot} resamples) "
+        f"Confirmed: every comparison's 95 % interval ({n_boot} resamples of scenarios and "
+        "attempts) "
         "lies on the claimed side of 0; contradicted: at least one lies on the other side; not "
         "shown: neither. Dur. and PE over the trials both methods succeeded; exits and OS/OC "
         "over the trials both ran; SR over every paired trial.",

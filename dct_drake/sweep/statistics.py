@@ -7,11 +7,15 @@ identified across methods by ``(scenario, attempt)``: attempt ``a`` has the same
 the same disturbance and camera noise, for every method. Rows of one split only are paired
 (``split``: a dev and a test attempt ``a`` are different trials).
 
-Attempts of one scenario share its target motion and scene, so they are correlated: the
-intervals of ``paired_difference`` resample scenarios, not trials (a cluster bootstrap), and
-success is compared by McNemar's exact test on the discordant trials (``mcnemar_exact``). A
-method is "first" on a metric only where its interval against every other method excludes 0
-in its favour (``first_on``).
+Trials are correlated two ways: attempts of one scenario share its target motion and scene,
+and attempt ``a`` of every scenario shares its camera noise (the trial seed is the scenario's
+seed plus ``a``, every shipped scenario's seed is 0, and each frame's noise is drawn from that
+seed and the frame's index). So the intervals of ``paired_difference`` resample scenarios and
+attempts, each independently with replacement, a trial weighing the product of its scenario's
+and its attempt's draws (``crossed_bootstrap_means``: the pigeonhole bootstrap of Owen (2007)
+for a crossed design, mildly conservative); success is compared by McNemar's exact test on
+the discordant trials (``mcnemar_exact``). A method is "first" on a metric only where its
+interval against every other method excludes 0 in its favour (``first_on``).
 """
 import dataclasses as dc
 import math
@@ -343,6 +347,34 @@ def cluster_bootstrap_means(values, clusters, *, n_boot, seed):
     return (draws @ sums) / (draws @ counts)
 
 
+def crossed_bootstrap_means(values, rows, columns, *, n_boot, seed):
+    """The mean of ``values`` over ``n_boot`` resamples of a crossed design: the labels of
+    ``rows`` (e.g. scenarios) and of ``columns`` (attempts), one of each per value, are drawn
+    independently, each as many times as it has labels, with replacement; a value weighs the
+    product of its row's and its column's draw counts. With one column label this is
+    ``cluster_bootstrap_means`` over the rows (the same draws for a given ``seed``). A
+    resample whose drawn rows and columns meet in no value (possible only when values are
+    missing from the grid) is drawn again. Deterministic for a given ``seed``; returns an
+    (n_boot,) array."""
+    values = np.asarray(values, dtype=float)
+    _, i = np.unique(np.asarray(rows), return_inverse=True)
+    _, j = np.unique(np.asarray(columns), return_inverse=True)
+    n_rows, n_columns = int(i.max()) + 1, int(j.max()) + 1
+    rng = np.random.default_rng(seed)
+    means = np.empty(0)
+    while len(means) < n_boot:
+        wanted = n_boot - len(means)
+        row_draws = rng.multinomial(n_rows, np.full(n_rows, 1.0 / n_rows), size=wanted)
+        column_draws = (rng.multinomial(n_columns, np.full(n_columns, 1.0 / n_columns),
+                                        size=wanted) if n_columns > 1
+                        else np.ones((wanted, 1), dtype=int))
+        weights = (row_draws[:, i] * column_draws[:, j]).astype(float)
+        total = weights.sum(axis=1)
+        kept = total > 0
+        means = np.concatenate([means, (weights[kept] @ values) / total[kept]])
+    return means
+
+
 def percentile_interval(samples, confidence):
     """The central ``confidence`` percentile interval of ``samples`` (low, high)."""
     tail = (1.0 - confidence) / 2.0
@@ -352,8 +384,8 @@ def percentile_interval(samples, confidence):
 
 @dc.dataclass(frozen=True, kw_only=True)
 class PairedDifference:
-    """``metric`` of ``method`` minus ``reference``, paired trial by trial, with a
-    scenario-clustered bootstrap percentile interval."""
+    """``metric`` of ``method`` minus ``reference``, paired trial by trial, with a bootstrap
+    percentile interval over scenarios and attempts (``crossed_bootstrap_means``)."""
 
     method: str
     reference: str
@@ -368,7 +400,7 @@ class PairedDifference:
     pairs: int
     """Trials both methods have a value of (``metric_value``)."""
     clusters: int
-    """Scenarios among the pairs: what the bootstrap resamples."""
+    """Scenarios among the pairs: what the bootstrap resamples, with the attempts."""
     dropped: int
     """Trials both methods have a row of, left out: a trial raised, a success-conditioned
     metric's trial failed, or a value is missing or not finite."""
@@ -388,7 +420,7 @@ def paired_difference(rows, *, method, reference, metric, n_boot=10000, seed=0,
     """``metric`` of ``method`` minus ``reference`` over the trials both have a value of
     (``metric_value``: ``success`` over every paired trial, Dur. and PE over the trials both
     succeeded, other metrics over those both ran), with the percentile interval of
-    ``n_boot`` scenario-clustered resamples (``cluster_bootstrap_means``, seeded by
+    ``n_boot`` resamples of scenarios and attempts (``crossed_bootstrap_means``, seeded by
     ``seed``). Raises ValueError for a method without trials, mixed splits, a confidence
     outside (0, 1) or ``n_boot`` < 1."""
     if not 0.0 < confidence < 1.0:
@@ -396,17 +428,19 @@ def paired_difference(rows, *, method, reference, metric, n_boot=10000, seed=0,
     if n_boot < 1:
         raise ValueError(f"n_boot {n_boot} must be at least 1")
     trials = paired_trials(rows, method=method, reference=reference)
-    differences, scenarios = [], []
+    differences, scenarios, attempts = [], [], []
     for mine, theirs in trials:
         a, b = metric_value(mine, metric), metric_value(theirs, metric)
         if a is not None and b is not None:
             differences.append(a - b)
             scenarios.append(mine["scenario"])
+            attempts.append(int(mine["attempt"]))
     clusters = len(set(scenarios))
     mean = float(np.mean(differences)) if differences else math.nan
     low = high = math.nan
     if clusters >= 2:
-        means = cluster_bootstrap_means(differences, scenarios, n_boot=n_boot, seed=seed)
+        means = crossed_bootstrap_means(differences, scenarios, attempts, n_boot=n_boot,
+                                        seed=seed)
         low, high = percentile_interval(means, confidence)
     return PairedDifference(
         method=method, reference=reference, metric=metric, mean=mean, low=low, high=high,

@@ -13,7 +13,7 @@ import sys
 from dct_drake.sweep.split import DEV, SPLIT_HELP, SPLITS, TEST_SEED_OFFSET, split_of
 from dct_drake.sweep.statistics import (
     EXTRA_HEADERS, HIGHER_IS_BETTER, PAIRED_METRICS, compare_to_reference, extra_metrics,
-    cluster_bootstrap_means, first_on, mcnemar_exact, metric_value, paired_difference,
+    crossed_bootstrap_means, first_on, mcnemar_exact, metric_value, paired_difference,
     percentile_interval, split_of_rows, success_by_category, summarize)
 
 
@@ -107,7 +107,7 @@ def format_table_one(rows, *, methods=None):
 
 def format_headline_table(rows, *, methods=None, n_boot=10000, seed=0):
     """Markdown lines of Table I's essentials, for a README: per method SR with its 95 %
-    scenario-clustered bootstrap interval (``n_boot`` resamples), Dur. and PE over the
+    bootstrap interval over scenarios and attempts (``n_boot`` resamples), Dur. and PE over the
     successes, the tracking error, the controller-caused band exits and OS/OC (per trial that
     ran). The full table and the paired differences are ``format_tables``'s."""
     summaries = summarize(rows, methods=methods)
@@ -116,9 +116,9 @@ def format_headline_table(rows, *, methods=None, n_boot=10000, seed=0):
              "|---|---:|---:|---:|---:|---:|---:|"]
     for s in summaries:
         mine = [row for row in rows if row["method"] == s.method]
-        low, high = percentile_interval(cluster_bootstrap_means(
+        low, high = percentile_interval(crossed_bootstrap_means(
             [metric_value(row, "success") for row in mine], [row["scenario"] for row in mine],
-            n_boot=n_boot, seed=seed), 0.95)
+            [int(row["attempt"]) for row in mine], n_boot=n_boot, seed=seed), 0.95)
         lines.append(
             f"| {s.method} | {100 * s.success_rate:.0f} [{100 * low:.0f}, {100 * high:.0f}] "
             f"| {_pm(s.duration_mean_s, s.duration_sd_s, 1)} "
@@ -127,9 +127,10 @@ def format_headline_table(rows, *, methods=None, n_boot=10000, seed=0):
             f"| {_number(s.extras.get('band_exits_controller', math.nan), 2)} "
             f"| {_number(s.overshoot_oscillation_mean, 1)} |")
     lines += ["", f"{summaries[0].attempts if summaries else 0} trials per method "
-              "(scenarios x attempts). SR's interval resamples scenarios (attempts of one "
-              "scenario are correlated). Dur. and PE: mean ± sd over the successful trials; "
-              "the exits and OS/OC: mean per trial."]
+              "(scenarios x attempts). SR's interval resamples scenarios and attempts "
+              "(attempts of one scenario share its motion, and one attempt of every scenario "
+              "its camera noise). Dur. and PE: mean ± sd over the successful trials; the exits "
+              "and OS/OC: mean per trial."]
     return lines
 
 
@@ -193,7 +194,8 @@ def _paired_cell(d, column):
 def format_paired_table(rows, reference, *, methods=None, metrics=PAIRED_METRICS,
                         n_boot=10000, seed=0, confidence=0.95):
     """Markdown lines of every method's paired differences against ``reference`` on
-    ``metrics`` (``paired_difference``: mean, scenario-clustered bootstrap interval, pairs),
+    ``metrics`` (``paired_difference``: mean, bootstrap interval over scenarios and attempts,
+    pairs),
     McNemar's exact test of success (``mcnemar_exact``), and which method of the table is first
     on each metric (``first_on``, among the table's methods)."""
     present = list(dict.fromkeys(row["method"] for row in rows))
@@ -203,7 +205,7 @@ def format_paired_table(rows, reference, *, methods=None, metrics=PAIRED_METRICS
         "| Method | " + " | ".join(c.header for c in columns) + " | b / c | McNemar p |",
         "|---|" + "---:|" * (len(metrics) + 2),
     ]
-    clusters = 0
+    clusters = attempts = 0
     for method in method_names:
         if method == reference:
             continue
@@ -213,6 +215,8 @@ def format_paired_table(rows, reference, *, methods=None, metrics=PAIRED_METRICS
                                   n_boot=n_boot, seed=seed, confidence=confidence)
             clusters = max(clusters, d.clusters)
             cells.append(_paired_cell(d, column))
+        attempts = max(attempts, len({int(r["attempt"]) for r in rows
+                                      if r["method"] == method}))
         test = mcnemar_exact(rows, method=method, reference=reference)
         lines.append(f"| {method} | " + " | ".join(cells)
                      + f" | {test.b} / {test.c} | {test.p_value:.3g} |")
@@ -228,9 +232,11 @@ def format_paired_table(rows, reference, *, methods=None, metrics=PAIRED_METRICS
     lines += [
         "",
         f"Each method minus {reference} on the same trials (scenario, attempt, seed): the mean "
-        f"difference, its {percent} scenario-clustered bootstrap interval ({n_boot} resamples "
-        f"of the scenarios with replacement, each drawn scenario bringing all its paired "
-        f"trials, {clusters} scenarios; no interval with fewer than 2) and (pairs used / "
+        f"difference, its {percent} bootstrap interval ({n_boot} resamples of the "
+        f"{clusters} scenarios and the {attempts} attempts, each independently with "
+        f"replacement, a paired trial weighing its scenario's draws times its attempt's: one "
+        f"attempt of every scenario shares its camera noise; no interval with fewer than 2 "
+        f"scenarios) and (pairs used / "
         f"trials paired). Dur. and PE enter for the trials both succeeded (a failed trial has no "
         f"settling time, and its error is not a grasp's); the exits and OS/OC for the trials "
         f"both ran; SR for every paired trial (pp; a trial that raised is a failure). Bold: "
