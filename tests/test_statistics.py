@@ -342,7 +342,7 @@ def test_tables_say_the_split_and_refuse_mixed_splits(tmp_path, capsys):
     rows = _three_methods()
     text = format_tables(rows, reference="best", n_boot=500)
     assert "Split: **dev** (seed = scenario seed + attempt" in text
-    assert "## Paired differences against best (intervals by scenario)" in text
+    assert "## Paired differences against best (intervals by scenario and attempt)" in text
     assert "## Against best (paired by trial)" in text  # the ablation table stays
     test_rows = [dict(r, split="test") for r in rows]
     assert "Split: **test** (seed = scenario seed + 1000000 + attempt" in format_tables(
