@@ -270,7 +270,8 @@ def format_tables(rows, *, methods=None, reference=None, n_boot=10000):
     if reference is not None:
         lines += ["", f"## Against {reference} (paired by trial)", ""]
         lines += format_ablation_table(rows, reference, methods=method_names)
-        lines += ["", f"## Paired differences against {reference} (intervals by scenario and attempt)", ""]
+        lines += ["", f"## Paired differences against {reference} (intervals by scenario and "
+                  "attempt)", ""]
         lines += format_paired_table(rows, reference, methods=method_names, n_boot=n_boot)
     return "\n".join(lines) + "\n"
 
