@@ -355,7 +355,10 @@ def crossed_bootstrap_means(values, rows, columns, *, n_boot, seed):
     ``cluster_bootstrap_means`` over the rows (the same draws for a given ``seed``). A
     resample whose drawn rows and columns meet in no value (possible only when values are
     missing from the grid) is drawn again. Deterministic for a given ``seed``; returns an
-    (n_boot,) array."""
+    (n_boot,) array.
+
+    Written by hand: ``scipy.stats.bootstrap`` resamples independent observations (or
+    paired ones), not the two crossed factors of this design, and it is two multinomials."""
     values = np.asarray(values, dtype=float)
     _, i = np.unique(np.asarray(rows), return_inverse=True)
     _, j = np.unique(np.asarray(columns), return_inverse=True)
