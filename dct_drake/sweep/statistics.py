@@ -404,6 +404,8 @@ class PairedDifference:
     """Trials both methods have a value of (``metric_value``)."""
     clusters: int
     """Scenarios among the pairs: what the bootstrap resamples, with the attempts."""
+    attempts: int
+    """Attempts among the pairs: the bootstrap's other factor."""
     dropped: int
     """Trials both methods have a row of, left out: a trial raised, a success-conditioned
     metric's trial failed, or a value is missing or not finite."""
@@ -448,6 +450,7 @@ def paired_difference(rows, *, method, reference, metric, n_boot=10000, seed=0,
     return PairedDifference(
         method=method, reference=reference, metric=metric, mean=mean, low=low, high=high,
         confidence=confidence, pairs=len(differences), clusters=clusters,
+        attempts=len(set(attempts)),
         dropped=len(trials) - len(differences),
     )
 

@@ -214,9 +214,8 @@ def format_paired_table(rows, reference, *, methods=None, metrics=PAIRED_METRICS
             d = paired_difference(rows, method=method, reference=reference, metric=metric,
                                   n_boot=n_boot, seed=seed, confidence=confidence)
             clusters = max(clusters, d.clusters)
+            attempts = max(attempts, d.attempts)
             cells.append(_paired_cell(d, column))
-        attempts = max(attempts, len({int(r["attempt"]) for r in rows
-                                      if r["method"] == method}))
         test = mcnemar_exact(rows, method=method, reference=reference)
         lines.append(f"| {method} | " + " | ".join(cells)
                      + f" | {test.b} / {test.c} | {test.p_value:.3g} |")
