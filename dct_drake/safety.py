@@ -335,6 +335,21 @@ slowing along the method's direction keeps its path, where holding the previous 
 the wall)."""
 
 
+def governed_step(prediction, v_target, bounded_step, cap):
+    """``(step, beta, governed)``: the tracking governor's next command ``v_prev + beta step``
+    toward ``v_target``, where ``bounded_step(v)`` gives the step from v_prev to v and its
+    fraction within the acceleration bound. It is the first of ``GOVERNOR_SCALES`` times
+    ``v_target`` whose bounded step keeps ``prediction`` (a ``GovernorPrediction`` from
+    v_prev) within ``cap``; failing all, the unscaled step shortened until it does.
+    ``governed`` tells whether the command differs from the ungoverned one."""
+    step, beta = bounded_step(v_target)
+    for gamma in GOVERNOR_SCALES:
+        step_g, beta_g = bounded_step(gamma * v_target)
+        if prediction.max_fraction(beta_g * step_g, cap) >= 1.0:
+            return step_g, beta_g, gamma != 1.0
+    return step, beta * prediction.max_fraction(beta * step, cap), True
+
+
 CAP_TOLERANCE = 0.01
 """A joint speed counts as over its cap when above ``(1 + CAP_TOLERANCE)`` times it."""
 

@@ -21,6 +21,7 @@ from dct_drake.methods.global_plan import (
 from dct_drake.models import GRASP_FRAME, scenarios_dir
 from dct_drake.safety import CAP_TOLERANCE
 from dct_drake.scenario import BaselineGains, load_scenario
+from dct_drake.sweep.variants import apply_variant
 from dct_drake.trial import simulate_trial
 from dct_drake.work_cell import add_work_cell
 
@@ -119,6 +120,18 @@ def test_global_plan_keeps_the_measured_arm_within_the_cap_under_dropouts():
     assert result.safety["max_measured_speed_over_cap"] <= 1.0 + CAP_TOLERANCE
     assert result.safety["measured_cap_violations"] == 0
     assert result.safety["ticks"]["tracking_governor"] > 0
+
+
+def test_the_servo_phase_keeps_the_measured_arm_within_the_cap():
+    # The default fault matrix's trial with the target 0.3 m out of view: before the servo
+    # phase had the governor, the lagging kinematic arm ran joint 4 at 1.0116 of its cap
+    # for 13 ms while the servo commanded it at the cap (5 samples over 1 %).
+    base = load_scenario(scenarios_dir() / "mixed_disturbance.yaml")
+    scenario = apply_variant(base, (("fault", "leave_view_m", 0.3), ("plant", "kinematic")))
+    result = simulate_trial(scenario, "global-plan", seed=0)
+    assert result.safety["measured_rate_hz"] == pytest.approx(300.0)
+    assert result.safety["max_measured_speed_over_cap"] <= 1.0
+    assert result.safety["measured_cap_violations"] == 0
 
 
 SERVO_GAIN = 4.0

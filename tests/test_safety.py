@@ -213,6 +213,26 @@ def test_governor_screen_never_skips_a_step_the_governor_would_shorten():
     assert skipped > 20
 
 
+def test_governed_step_slows_the_command_along_its_direction_until_the_prediction_fits():
+    # A prediction of v_prev + step at every sample: the cap of 1 allows a step of 0.5.
+    v_prev = np.array([0.5, 0.0])
+    prediction = safety.GovernorPrediction(free=np.array([[0.5, 0.0]]),
+                                           response=np.eye(2)[None])
+
+    def bounded_step(v_new):
+        return v_new - v_prev, 1.0
+
+    step, beta, governed = safety.governed_step(prediction, np.array([1.5, 0.2]),
+                                                bounded_step, np.ones(2))
+    # 0.9, 0.8 of the target predict 1.35 and 1.2; 0.6 predicts 0.9.
+    np.testing.assert_allclose(v_prev + beta * step, [0.9, 0.12])
+    assert governed
+    step, beta, governed = safety.governed_step(prediction, np.array([0.8, 0.2]),
+                                                bounded_step, np.ones(2))
+    np.testing.assert_allclose(v_prev + beta * step, [0.8, 0.2])
+    assert not governed
+
+
 def test_safety_summary_counts_violations_and_nans():
     caps = np.array([1.0, 2.0])
     measured = np.array([[0.5, 1.0], [1.005, 2.0], [1.02, 0.0], [np.nan, 0.0]])

@@ -463,7 +463,9 @@ class GlobalPlanController(LeafSystem):
     commander; with a ``tracking_model`` (the PD-tracked arm of ``dct_drake.safety``) they get
     its tracking governor on the path clock instead: each tick the fastest of ``PLAN_RATES``
     whose command the governor predicts keeps the measured arm within the cap (the path is
-    only slowed, never left). ``safety_counts`` reports the ticks it slowed.
+    only slowed, never left). The servo phase's commands get the commander's form of it
+    (``safety.governed_step``): without it the arm, lagging its command, overshot the cap by
+    1.2 % in the fault matrix. ``safety_counts`` reports the ticks it slowed.
 
     ``charged_planning_time_s`` replaces the planner's charge (``PlanningWork.charged_s``) by
     a fixed time per plan. ``planning_times_s`` (the measured wall-clock times) and
@@ -635,9 +637,42 @@ class GlobalPlanController(LeafSystem):
                 v_target = np.clip(v, v_lo, v_hi)
         if self._scale.HasValue(context):
             v_target = float(np.clip(self._scale.Eval(context)[0], 0.0, 1.0)) * v_target
-        step = v_target - v_k
-        v = v_k + safety.acceleration_fraction(step, self._period, MAX_JOINT_ACCELERATION) * step
-        return replace(plan, servo=(t, q, v), servo_ticks=plan.servo_ticks + 1)
+
+        def bounded_step(v_new):
+            step = v_new - v_k
+            return step, safety.acceleration_fraction(step, self._period,
+                                                      MAX_JOINT_ACCELERATION)
+
+        step, beta = bounded_step(v_target)
+        governed = False
+        prediction = self._servo_prediction(context, q, v_k, v_k + beta * step)
+        if prediction is not None and step.any():
+            step, beta, governed = safety.governed_step(prediction, v_target, bounded_step,
+                                                        self._governor_cap)
+        v = v_k + beta * step
+        return replace(plan, servo=(t, q, v), servo_ticks=plan.servo_ticks + 1,
+                       governed_ticks=plan.governed_ticks + governed)
+
+    def _servo_prediction(self, context, q, v_prev, v_new):
+        """The tracking governor's prediction of the measured arm under the servo command
+        held from ``v_prev`` at commanded configuration q (None: no tracking model, a state
+        that is not finite, or a screen that says the cap is out of reach)."""
+        if self._tracking is None:
+            return None
+        x = np.asarray(self._state.Eval(context))
+        if not np.all(np.isfinite(x)):
+            return None
+        q_measured, v_measured = x[: self._nq], x[self._nq:]
+        e0 = q - q_measured
+        if not safety.governor_needed(e0=e0, v_measured=v_measured, v_new=v_new,
+                                      cap=self._governor_cap, model=self._tracking):
+            return None
+        plant_context = self._plant_scratch.Eval(context)
+        self._plant.SetPositions(plant_context, q_measured)
+        M = self._plant.CalcMassMatrix(plant_context)
+        return safety.governor_prediction(
+            Phi=safety.tracking_transition(M, self._tracking), num_samples=self._num_samples,
+            e0=e0, v_measured=v_measured, v_prev=v_prev)
 
     def _govern(self, context, plan, t):
         """``plan`` with its clock restarted at t and the rate for the next tick."""
