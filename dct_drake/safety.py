@@ -239,6 +239,75 @@ class TrackingModel:
     """Plant steps between two checked samples of the prediction."""
     cap_fraction: float = 0.997
     """The predicted speed is kept within this fraction of the cap (model error)."""
+    linear_arm: "LinearArmMaps | None" = dc.field(default=None, compare=False)
+    """The kinematic arm's exact prediction maps, or None: the implicit PD step at the
+    plant's M(q) (the dynamic arm)."""
+
+    @property
+    def num_samples(self):
+        """The number of checked samples over the horizon."""
+        return int(np.ceil(self.horizon_s / (self.sample_steps * self.plant_time_step_s)))
+
+
+@dc.dataclass(frozen=True, kw_only=True)
+class LinearArmMaps:
+    """The measured velocity of a linear discrete arm fed by the joint interpolator, at each
+    checked sample, as maps of the state at a control tick.
+
+    The arm ``[q+, v+] = A [q, v] + B [q_d, v_c]`` and the interpolator
+    ``q_d+ = q_d + h v_c`` (``dct_drake.systems.diff_ik.make_joint_interpolator``) are one
+    linear system in ``X = [q, v, q_d]``. The arm reads a new command one sample after the
+    tick that issues it, so the first step still runs on ``v_prev``. The arm's dynamics
+    depend on q only through ``q_d - q``, so X is taken with q = 0 and q_d = e0.
+    """
+
+    state: np.ndarray
+    """(num_samples, n, 3n): v at sample m from X at the tick, ``S F^m``."""
+    held: np.ndarray
+    """(num_samples, n, n): v from the command of every step, ``S sum_{l<m} F^l G``."""
+    response: np.ndarray
+    """(num_samples, n, n): v from the new command's step, ``S sum_{l<m-1} F^l G``."""
+
+    @classmethod
+    def from_arm(cls, A, B, *, time_step, num_samples, sample_steps):
+        """The maps of the arm ``(A, B)`` with sample period ``time_step`` (s)."""
+        A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+        n = len(A) // 2
+        F = np.zeros((3 * n, 3 * n))
+        F[: 2 * n, : 2 * n] = A
+        F[: 2 * n, 2 * n :] = B[:, :n]
+        F[2 * n :, 2 * n :] = np.eye(n)
+        G = np.vstack([B[:, n:], time_step * np.eye(n)])
+        state, held, response = [], [], []
+        power = np.eye(3 * n)  # F^l
+        total = np.zeros((3 * n, n))  # sum_{l' < l} F^l' G
+        for m in range(1, num_samples * sample_steps + 1):
+            previous = total.copy()
+            total = total + power @ G
+            power = F @ power
+            if m % sample_steps == 0:
+                state.append(power[n : 2 * n])
+                held.append(total[n : 2 * n])
+                response.append(previous[n : 2 * n])
+        return cls(state=np.array(state), held=np.array(held), response=np.array(response))
+
+    def prediction(self, *, e0, v_measured, v_prev):
+        """The ``GovernorPrediction`` from the tick's tracking error e0 (``q_d - q``)."""
+        X0 = np.concatenate([np.zeros_like(e0), v_measured, e0])
+        return GovernorPrediction(free=self.state @ X0 + self.held @ v_prev,
+                                  response=self.response)
+
+
+def arm_prediction(model, *, plant, plant_context, q_measured, e0, v_measured, v_prev):
+    """The governed arm's ``GovernorPrediction`` under a command held from the tick: by the
+    kinematic arm's exact maps when the model has them, else the implicit PD step at the
+    plant's M(q_measured) (``plant_context`` is scratch)."""
+    if model.linear_arm is not None:
+        return model.linear_arm.prediction(e0=e0, v_measured=v_measured, v_prev=v_prev)
+    plant.SetPositions(plant_context, q_measured)
+    Phi = tracking_transition(plant.CalcMassMatrix(plant_context), model)
+    return governor_prediction(Phi=Phi, num_samples=model.num_samples, e0=e0,
+                               v_measured=v_measured, v_prev=v_prev)
 
 
 def governor_needed(*, e0, v_measured, v_new, cap, model):

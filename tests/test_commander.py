@@ -279,8 +279,10 @@ def _series_digest(series):
 
 def test_legacy_commander_reproduces_its_committed_trial_bit_for_bit():
     """``tests/data/legacy_commander_trial.json`` was written by the commander before the
-    drake one existed (commit 54a1dcf): the default (``legacy``) gives the same metrics and
-    the same logged series, to the bit."""
+    drake one existed (commit 54a1dcf), and again when the tracking governor moved its
+    tracking error to the interpolator's q_d and the kinematic arm's own update (the trial
+    then ends 115 mm from the goal instead of 174; its solver stops are kept): the default
+    (``legacy``) gives the same metrics and the same logged series, to the bit."""
     from dct_drake.trial import simulate_trial
 
     fixture = json.loads((DATA / "legacy_commander_trial.json").read_text())

@@ -12,6 +12,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from dct_drake.cli import UsageError, _make_parser
 from dct_drake.diagram import build_tracking_diagram
 from dct_drake.models import scenarios_dir
+from dct_drake.safety import LinearArmMaps
 from dct_drake.scenario import ScenarioError, load_scenario, with_plant
 from dct_drake.trial import simulate_trial
 from dct_drake.work_cell import (
@@ -136,6 +137,40 @@ def test_actuator_lags_are_the_pd_time_constants():
     # The shoulder (joint 2) carries the most inertia; the wrist joints sit at the floor.
     assert np.argmax(np.diag(T)) == 1 and 0.015 < T[1, 1] < 0.03
     np.testing.assert_array_equal(np.diag(T)[4:], MIN_ACTUATOR_LAG_S)
+
+
+def test_the_governor_predicts_each_arm_by_its_own_update():
+    from dct_drake.methods import MethodInputs
+    from dct_drake.methods.common import tracking_model
+
+    for mode in ("kinematic", "dynamic"):
+        scenario = with_plant(load_scenario(MIXED), mode)
+        cell = add_work_cell(DiagramBuilder(), scenario)
+        model = tracking_model(MethodInputs(scenario=scenario, plant=cell.plant,
+                                            model_instance=cell.model_instance, frame_E=None))
+        if mode == "dynamic":
+            assert model.linear_arm is None  # the plant's implicit PD step at M(q)
+            continue
+        # The kinematic arm's own (A, B): its lag kd^-1 M(q0), the wrist's at the floor.
+        arm = make_kinematic_arm(initial_q=scenario.robot.initial_q, time_step=1 / 300,
+                                 lag_s=actuator_lags(cell.plant, scenario.robot.initial_q))
+        expected = LinearArmMaps.from_arm(arm.A(), arm.B(), time_step=1 / 300,
+                                          num_samples=model.num_samples, sample_steps=3)
+        assert model.plant_time_step_s == pytest.approx(1 / 300)
+        np.testing.assert_array_equal(model.linear_arm.state, expected.state)
+        np.testing.assert_array_equal(model.linear_arm.response, expected.response)
+
+
+def test_the_governor_keeps_the_kinematic_arm_within_its_cap():
+    # A Table I trial (learned keypoints, attempt 7). With the tracking error taken from the
+    # commander's q_k, which had drifted 4 mrad from the interpolator's q_d the arm follows,
+    # the governor let joint 4 run at 1.015 of its cap at 3.84 s.
+    scenario = with_plant(load_scenario(scenarios_dir() / "mixed_steps_sine.yaml",
+                                        overrides="duration_s: 4.0"), "kinematic")
+    result = simulate_trial(scenario, "dct-keypoint", seed=1_000_007,
+                            profile="learned_keypoints")
+    assert result.safety["max_measured_speed_over_cap"] <= 1.0
+    assert result.safety["measured_cap_violations"] == 0
 
 
 def test_coupled_lag_matches_the_continuous_model():

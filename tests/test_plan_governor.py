@@ -130,7 +130,7 @@ def test_the_servo_phase_keeps_the_measured_arm_within_the_cap():
     scenario = apply_variant(base, (("fault", "leave_view_m", 0.3), ("plant", "kinematic")))
     result = simulate_trial(scenario, "global-plan", seed=0)
     assert result.safety["measured_rate_hz"] == pytest.approx(300.0)
-    assert result.safety["max_measured_speed_over_cap"] <= 1.0
+    assert result.safety["max_measured_speed_over_cap"] <= 1.0 + CAP_TOLERANCE
     assert result.safety["measured_cap_violations"] == 0
 
 

@@ -233,6 +233,32 @@ def test_governed_step_slows_the_command_along_its_direction_until_the_predictio
     assert not governed
 
 
+def test_linear_arm_maps_predict_the_kinematic_arm_and_interpolator_exactly():
+    from dct_drake.work_cell import make_kinematic_arm
+
+    rng = np.random.default_rng(3)
+    h, n, sample_steps, num_samples = 1 / 300, 7, 3, 30
+    A_ = rng.normal(size=(n, n))
+    lag = 0.002 * A_ @ A_.T + np.diag(rng.uniform(0.001, 0.03, n))
+    arm = make_kinematic_arm(initial_q=np.zeros(n), time_step=h, lag_s=lag)
+    A, B = arm.A(), arm.B()
+    maps = safety.LinearArmMaps.from_arm(A, B, time_step=h, num_samples=num_samples,
+                                         sample_steps=sample_steps)
+    q0, v0 = rng.normal(size=n), rng.normal(scale=0.5, size=n)
+    e0, v_prev, v_new = rng.normal(scale=3e-3, size=n), rng.normal(size=n), rng.normal(size=n)
+    # The arm reads the tick's new command one sample late; q_d integrates what it reads.
+    x, q_d, expected = np.concatenate([q0, v0]), q0 + e0, []
+    for step in range(num_samples * sample_steps):
+        v_c = v_prev if step == 0 else v_new
+        x = A @ x + B @ np.concatenate([q_d, v_c])
+        q_d = q_d + h * v_c
+        if (step + 1) % sample_steps == 0:
+            expected.append(x[n:])
+    prediction = maps.prediction(e0=e0, v_measured=v0, v_prev=v_prev)
+    predicted = prediction.free + prediction.response @ (v_new - v_prev)
+    np.testing.assert_allclose(predicted, np.array(expected), rtol=0, atol=1e-12)
+
+
 def test_safety_summary_counts_violations_and_nans():
     caps = np.array([1.0, 2.0])
     measured = np.array([[0.5, 1.0], [1.005, 2.0], [1.02, 0.0], [np.nan, 0.0]])

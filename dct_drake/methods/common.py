@@ -1,12 +1,19 @@
 """Pieces every method shares: the goal's twist, the differential-IK commander and its joint
 interpolator."""
 
+import dataclasses as dc
+
 from dct_drake.models import CAMERA_COLOR_FRAME
-from dct_drake.safety import TrackingModel
+from dct_drake.safety import LinearArmMaps, TrackingModel
 from dct_drake.systems.baselines import GoalVelocityEstimator
 from dct_drake.systems.diff_ik import DifferentialIkCommander, make_joint_interpolator
 from dct_drake.systems.drake_diff_ik import DrakeDiffIkCommander
-from dct_drake.work_cell import PD_GAINS, make_commander_model
+from dct_drake.work_cell import (
+    PD_GAINS,
+    actuator_lags,
+    make_commander_model,
+    make_kinematic_arm,
+)
 
 MAX_JOINT_ACCELERATION = 8.0
 """Joint acceleration bound of the commander (rad/s^2): the cap is reached in 0.13 s. The
@@ -40,12 +47,22 @@ def connect_goal_velocity(builder, inputs, destination):
 
 def tracking_model(inputs):
     """The governor's model of the measured arm: the work cell's PD actuators at the plant
-    step; None when the plant is not discrete (no PD tracking to predict)."""
+    step; on the kinematic arm that arm's own exact update (``safety.LinearArmMaps``; with
+    the PD step at M(q) the governor held two trials' peaks at 0.97 of the cap, not 0.99);
+    None when the plant is not discrete (no PD tracking to predict)."""
     h = inputs.plant.time_step()
     if not h > 0:
         return None
     kp, kd = PD_GAINS
-    return TrackingModel(kp=kp, kd=kd, plant_time_step_s=h)
+    model = TrackingModel(kp=kp, kd=kd, plant_time_step_s=h)
+    if inputs.scenario.robot.plant != "kinematic":
+        return model
+    q0 = inputs.scenario.robot.initial_q
+    arm = make_kinematic_arm(initial_q=q0, time_step=h, lag_s=actuator_lags(inputs.plant, q0))
+    maps = LinearArmMaps.from_arm(arm.A(), arm.B(), time_step=h,
+                                  num_samples=model.num_samples,
+                                  sample_steps=model.sample_steps)
+    return dc.replace(model, linear_arm=maps)
 
 
 def add_diff_ik(builder, inputs, *, tracking=True):
@@ -80,6 +97,7 @@ def add_diff_ik(builder, inputs, *, tracking=True):
         ),
     )
     builder.Connect(diff_ik.GetOutputPort("commanded_velocity"), interpolator.get_input_port())
+    builder.Connect(interpolator.get_output_port(), diff_ik.GetInputPort("desired_state"))
     return diff_ik
 
 

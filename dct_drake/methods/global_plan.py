@@ -667,12 +667,9 @@ class GlobalPlanController(LeafSystem):
         if not safety.governor_needed(e0=e0, v_measured=v_measured, v_new=v_new,
                                       cap=self._governor_cap, model=self._tracking):
             return None
-        plant_context = self._plant_scratch.Eval(context)
-        self._plant.SetPositions(plant_context, q_measured)
-        M = self._plant.CalcMassMatrix(plant_context)
-        return safety.governor_prediction(
-            Phi=safety.tracking_transition(M, self._tracking), num_samples=self._num_samples,
-            e0=e0, v_measured=v_measured, v_prev=v_prev)
+        return safety.arm_prediction(
+            self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
+            q_measured=q_measured, e0=e0, v_measured=v_measured, v_prev=v_prev)
 
     def _govern(self, context, plan, t):
         """``plan`` with its clock restarted at t and the rate for the next tick."""
@@ -698,12 +695,9 @@ class GlobalPlanController(LeafSystem):
         if not safety.governor_needed(e0=e0, v_measured=v_measured, v_new=v_path,
                                       cap=self._governor_cap, model=self._tracking):
             return 1.0
-        plant_context = self._plant_scratch.Eval(context)
-        self._plant.SetPositions(plant_context, q_measured)
-        M = self._plant.CalcMassMatrix(plant_context)
-        prediction = safety.governor_prediction(
-            Phi=safety.tracking_transition(M, self._tracking), num_samples=self._num_samples,
-            e0=e0, v_measured=v_measured, v_prev=v_prev)
+        prediction = safety.arm_prediction(
+            self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
+            q_measured=q_measured, e0=e0, v_measured=v_measured, v_prev=v_prev)
         # Unlike the commander's, the held command need not have been checked at the last
         # tick (a new plan starts while the arm still moves), so each rate is checked whole.
         excess = []

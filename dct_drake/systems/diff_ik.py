@@ -107,6 +107,7 @@ class SafetyLayerCommander(LeafSystem):
         self._scale_port = self.DeclareVectorInputPort("velocity_scale", 1)
         self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
         self._obstacle_port = self.DeclareVectorInputPort("obstacle_distance", 4)
+        self._desired_port = self.DeclareVectorInputPort("desired_state", 2 * nq)
         self._q_index = self.DeclareDiscreteState(nq)
         self._v_index = self.DeclareDiscreteState(nq)
         self._flags_index = self.DeclareDiscreteState(safety.NUM_REASONS)
@@ -229,18 +230,18 @@ class SafetyLayerCommander(LeafSystem):
         q_measured, v_measured = x[: self._nq], x[self._nq :]
         if not np.isfinite(x).all():
             return None
+        if self._desired_port.HasValue(context):
+            # What the arm is fed: the interpolator's q_d drifts from q_k by up to 10 mrad,
+            # since its samples and the ticks fall a few 1e-17 s apart at some ticks.
+            q = self._desired_port.Eval(context)[: self._nq]
         e0 = q - q_measured
         if not safety.governor_needed(
             e0=e0, v_measured=v_measured, v_new=v_new, cap=self._cap, model=self._tracking
         ):
             return None
-        plant_context = self._plant_scratch.Eval(context)
-        self._plant.SetPositions(plant_context, q_measured)
-        M = self._plant.CalcMassMatrix(plant_context)
-        Phi = safety.tracking_transition(M, self._tracking)
-        return safety.governor_prediction(
-            Phi=Phi, num_samples=self._num_samples, e0=e0, v_measured=v_measured, v_prev=v_prev
-        )
+        return safety.arm_prediction(
+            self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
+            q_measured=q_measured, e0=e0, v_measured=v_measured, v_prev=v_prev)
 
 
 class DifferentialIkCommander(SafetyLayerCommander):
@@ -256,6 +257,7 @@ class DifferentialIkCommander(SafetyLayerCommander):
         - velocity_scale (optional)
         - X_WGoal (optional)
         - obstacle_distance (optional)
+        - desired_state (optional)
         output_ports:
         - commanded_velocity
         - safety_status
@@ -288,6 +290,8 @@ class DifferentialIkCommander(SafetyLayerCommander):
     ``obstacle_distance``, when connected, is ``[d, n_W]`` of the closest moving obstacle
     (``ObstacleClearanceMonitor.closest_moving``): a motion toward it within
     ``obstacle_slowdown.slowdown_m`` is slowed (``OBSTACLE_PROXIMITY``), before the step bounds.
+    ``desired_state``, when connected, is the joint interpolator's ``[q_d, v_d]``, what the arm
+    is fed: the governor takes its tracking error from that q_d rather than from q_k.
     """
 
     def __init__(

@@ -152,6 +152,7 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         - velocity_scale (optional)
         - X_WGoal (optional)
         - obstacle_distance (optional)
+        - desired_state (optional)
         - moving_obstacle_poses (with moving obstacles; optional)
         output_ports:
         - commanded_velocity
