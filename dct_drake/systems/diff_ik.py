@@ -180,16 +180,11 @@ class SafetyLayerCommander(LeafSystem):
         if self._tracking is not None and step.any():
             prediction = self._governor_prediction(context, q, v_prev, v_prev + beta * step)
             if prediction is not None:
-                cap = self._tracking.cap_fraction * self._cap
-                for gamma in safety.GOVERNOR_SCALES:
-                    step_g, beta_g = self._bounded_step(v_prev, gamma * v_target, flags)
-                    if prediction.max_fraction(beta_g * step_g, cap) >= 1.0:
-                        break
-                else:
-                    step_g = step
-                    beta_g = beta * prediction.max_fraction(beta * step, cap)
-                flags[S.TRACKING_GOVERNOR] = not (step_g is step and beta_g == beta)
-                step, beta = step_g, beta_g
+                step, beta, _ = safety.governed_step(
+                    prediction, v_target, lambda v: self._bounded_step(v_prev, v, flags),
+                    self._tracking.cap_fraction * self._cap)
+                # Counted whenever the screen calls for the prediction, slowed or not.
+                flags[S.TRACKING_GOVERNOR] = True
         flags[S.ACCELERATION] = not flags[S.SOLVER_FAILURE] and safety.acceleration_fraction(
             step, self._period, self._safety.max_joint_acceleration) < 1.0
         v = v_prev + beta * step
