@@ -497,8 +497,6 @@ class GlobalPlanController(LeafSystem):
         if tracking_model is not None:
             self._governor_cap = tracking_model.cap_fraction * np.minimum(
                 self._cap, plant.GetVelocityUpperLimits())
-            self._num_samples = int(np.ceil(tracking_model.horizon_s / (
-                tracking_model.sample_steps * tracking_model.plant_time_step_s)))
         self.planning_times_s = []
         self.failed_plans = 0
         self._goal = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))

@@ -95,13 +95,6 @@ class SafetyLayerCommander(LeafSystem):
         )
         self._cap = self._safety.max_joint_speed
         self._tracking = tracking_model
-        if tracking_model is not None:
-            self._num_samples = int(
-                np.ceil(
-                    tracking_model.horizon_s
-                    / (tracking_model.sample_steps * tracking_model.plant_time_step_s)
-                )
-            )
         self._V_port = self.DeclareVectorInputPort("V_WE_desired", 6)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
         self._scale_port = self.DeclareVectorInputPort("velocity_scale", 1)
