@@ -298,10 +298,22 @@ class LinearArmMaps:
                                   response=self.response)
 
 
-def arm_prediction(model, *, plant, plant_context, q_measured, e0, v_measured, v_prev):
-    """The governed arm's ``GovernorPrediction`` under a command held from the tick: by the
-    kinematic arm's exact maps when the model has them, else the implicit PD step at the
-    plant's M(q_measured) (``plant_context`` is scratch)."""
+def screened_prediction(model, *, plant, plant_context, q_desired, x_measured, v_prev, v_new,
+                        cap):
+    """The governed arm's ``GovernorPrediction`` for a command ``v_prev`` held from the tick
+    and then changed toward ``v_new``, from the measured state ``[q, v]`` and the configuration
+    ``q_desired`` the arm is fed; None when the state is not finite or ``governor_needed``
+    (against ``cap``) says no prediction can reach the cap. By the kinematic arm's exact maps
+    when the model has them, else the implicit PD step at the plant's M(q) (``plant_context``
+    is scratch)."""
+    x = np.asarray(x_measured)
+    if not np.isfinite(x).all():
+        return None
+    n = len(q_desired)
+    q_measured, v_measured = x[:n], x[n:]
+    e0 = q_desired - q_measured
+    if not governor_needed(e0=e0, v_measured=v_measured, v_new=v_new, cap=cap, model=model):
+        return None
     if model.linear_arm is not None:
         return model.linear_arm.prediction(e0=e0, v_measured=v_measured, v_prev=v_prev)
     plant.SetPositions(plant_context, q_measured)

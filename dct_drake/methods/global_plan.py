@@ -657,17 +657,10 @@ class GlobalPlanController(LeafSystem):
         that is not finite, or a screen that says the cap is out of reach)."""
         if self._tracking is None:
             return None
-        x = np.asarray(self._state.Eval(context))
-        if not np.all(np.isfinite(x)):
-            return None
-        q_measured, v_measured = x[: self._nq], x[self._nq:]
-        e0 = q - q_measured
-        if not safety.governor_needed(e0=e0, v_measured=v_measured, v_new=v_new,
-                                      cap=self._governor_cap, model=self._tracking):
-            return None
-        return safety.arm_prediction(
+        return safety.screened_prediction(
             self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
-            q_measured=q_measured, e0=e0, v_measured=v_measured, v_prev=v_prev)
+            q_desired=q, x_measured=self._state.Eval(context), v_prev=v_prev, v_new=v_new,
+            cap=self._governor_cap)
 
     def _govern(self, context, plan, t):
         """``plan`` with its clock restarted at t and the rate for the next tick."""
@@ -686,16 +679,13 @@ class GlobalPlanController(LeafSystem):
         x = np.asarray(self._state.Eval(context))
         if not np.all(np.isfinite(x)):
             return 0.0
-        q_measured, v_measured = x[: self._nq], x[self._nq:]
         q_d, v_path = plan.path.state(s)
         v_prev = plan.rate * v_path
-        e0 = q_d - q_measured
-        if not safety.governor_needed(e0=e0, v_measured=v_measured, v_new=v_path,
-                                      cap=self._governor_cap, model=self._tracking):
-            return 1.0
-        prediction = safety.arm_prediction(
+        prediction = safety.screened_prediction(
             self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
-            q_measured=q_measured, e0=e0, v_measured=v_measured, v_prev=v_prev)
+            q_desired=q_d, x_measured=x, v_prev=v_prev, v_new=v_path, cap=self._governor_cap)
+        if prediction is None:  # the state is finite: the screen cleared the path's command
+            return 1.0
         # Unlike the commander's, the held command need not have been checked at the last
         # tick (a new plan starts while the arm still moves), so each rate is checked whole.
         excess = []

@@ -214,22 +214,14 @@ class SafetyLayerCommander(LeafSystem):
     def _governor_prediction(self, context, q, v_prev, v_new):
         """The tracking governor's prediction, or None when the screen says the cap is out
         of reach (or the measured state is not finite)."""
-        x = np.asarray(self._state_port.Eval(context))
-        q_measured, v_measured = x[: self._nq], x[self._nq :]
-        if not np.isfinite(x).all():
-            return None
         if self._desired_port.HasValue(context):
             # What the arm is fed: the interpolator's q_d drifts from q_k by up to 10 mrad,
             # since its samples and the ticks fall a few 1e-17 s apart at some ticks.
             q = self._desired_port.Eval(context)[: self._nq]
-        e0 = q - q_measured
-        if not safety.governor_needed(
-            e0=e0, v_measured=v_measured, v_new=v_new, cap=self._cap, model=self._tracking
-        ):
-            return None
-        return safety.arm_prediction(
+        return safety.screened_prediction(
             self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
-            q_measured=q_measured, e0=e0, v_measured=v_measured, v_prev=v_prev)
+            q_desired=q, x_measured=self._state_port.Eval(context), v_prev=v_prev,
+            v_new=v_new, cap=self._cap)
 
 
 class DifferentialIkCommander(SafetyLayerCommander):
