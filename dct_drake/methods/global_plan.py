@@ -643,8 +643,9 @@ class GlobalPlanController(LeafSystem):
 
         step, beta = bounded_step(v_target)
         governed = False
-        prediction = self._servo_prediction(context, q, v_k, v_k + beta * step)
-        if prediction is not None and step.any():
+        prediction = (self._servo_prediction(context, q, v_k, v_k + beta * step)
+                      if step.any() else None)
+        if prediction is not None:
             step, beta, governed = safety.governed_step(prediction, v_target, bounded_step,
                                                         self._governor_cap)
         v = v_k + beta * step
