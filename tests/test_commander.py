@@ -19,7 +19,11 @@ from dct_drake import safety
 from dct_drake.models import GRASP_FRAME, scenarios_dir
 from dct_drake.safety import SafetyReason
 from dct_drake.scenario import ObstacleConfig, load_scenario, with_commander
-from dct_drake.systems.diff_ik import DifferentialIkCommander
+from dct_drake.systems.diff_ik import (
+    DifferentialIkCommander,
+    interpolator_samples,
+    make_joint_interpolator,
+)
 from dct_drake.systems.drake_diff_ik import SAFETY_DISTANCE_M, DrakeDiffIkCommander
 from dct_drake.work_cell import add_work_cell, make_commander_model
 
@@ -277,11 +281,114 @@ def _series_digest(series):
             for key, value in sorted(series.items())}
 
 
+def test_interpolator_samples_count_the_samples_drake_schedules():
+    """At 100 Hz ticks over a 300 Hz interpolator, the samples the Simulator runs at each tick
+    and in the window after it are the ones ``interpolator_samples`` counts: the window holds
+    2, 3 or 4 samples, and 285 of the 1,000 ticks have no sample at the same time."""
+    from pydrake.systems.framework import LeafSystem
+
+    class Recorder(LeafSystem):
+        def __init__(self, period):
+            super().__init__()
+            self.times = []
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._record)
+
+        def _record(self, context, state):
+            self.times.append(context.get_time())
+
+    builder = DiagramBuilder()
+    ticks = builder.AddSystem(Recorder(0.01))
+    samples = builder.AddSystem(Recorder(1.0 / 300.0))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(10.0)
+    sample_times = np.array(samples.times)
+    counted = []
+    for t, t_next in zip(ticks.times[:-1], ticks.times[1:]):
+        expected = (int(np.sum(sample_times == t)),
+                    int(np.sum((sample_times > t) & (sample_times <= t_next))))
+        assert interpolator_samples(t, period_s=0.01, time_step=1.0 / 300.0) == expected
+        counted.append(expected)
+    counted = np.array(counted)
+    assert set(counted[:, 1]) == {2, 3, 4}
+    assert np.sum(counted[:, 0] == 0) == 285
+    assert interpolator_samples(0.37, period_s=0.01, time_step=0.0) == (0, None)
+
+
+def _zigzag_then_rest(connect_desired):
+    """The legacy commander and its joint interpolator, a 0.2 m/s twist along x reversed every
+    0.2 s for 4 s, then 1 s of rest (no centering: the rest is still); the commander's q_k and the interpolator's q_d at the
+    end (both at rest)."""
+    scenario = _scenario()
+    builder = DiagramBuilder()
+    cell = add_work_cell(DiagramBuilder(), scenario)
+    plant = cell.plant
+    commander = builder.AddSystem(DifferentialIkCommander(
+        plant=plant, frame_E=plant.GetFrameByName(GRASP_FRAME), model_instance=cell.model_instance,
+        period_s=0.01, max_joint_speed=CAP, centering_gain=0.0, interpolator_time_step=1.0 / 300.0))
+    interpolator = builder.AddSystem(make_joint_interpolator(
+        initial_q=scenario.robot.initial_q, time_step=1.0 / 300.0))
+    builder.Connect(commander.GetOutputPort("commanded_velocity"), interpolator.get_input_port())
+    if connect_desired:
+        builder.Connect(interpolator.get_output_port(), commander.GetInputPort("desired_state"))
+    builder.ExportInput(commander.GetInputPort("V_WE_desired"), "V_WE")
+    builder.ExportInput(commander.GetInputPort("robot_state"), "robot_state")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    q0 = np.asarray(scenario.robot.initial_q, dtype=float)
+    diagram.GetInputPort("robot_state").FixValue(context, np.concatenate([q0, np.zeros(7)]))
+    V = np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0])
+    for k in range(20):
+        diagram.GetInputPort("V_WE").FixValue(context, V if k % 2 == 0 else -V)
+        simulator.AdvanceTo(0.2 * (k + 1))
+    diagram.GetInputPort("V_WE").FixValue(context, np.zeros(6))
+    simulator.AdvanceTo(5.0)
+    q_k = commander.GetMyContextFromRoot(context).get_discrete_state(0).get_value()
+    q_d = interpolator.GetMyContextFromRoot(context).get_discrete_state().get_value()
+    assert not commander.GetOutputPort("commanded_velocity").Eval(
+        commander.GetMyContextFromRoot(context)).any()
+    return q_k, q_d
+
+
+def test_the_commanders_configuration_is_the_interpolators_setpoint():
+    """With ``desired_state`` connected q_k is the interpolator's q_d, exactly, after a zig-zag
+    (the joint-limit stop and the QP's limits act on what the arm is fed); a commander that
+    integrates its own q_k drifts from q_d, here by more than 1 mrad."""
+    q_k, q_d = _zigzag_then_rest(connect_desired=True)
+    assert np.max(np.abs(q_k - q_d)) < 1e-12
+    q_k, q_d = _zigzag_then_rest(connect_desired=False)
+    assert np.max(np.abs(q_k - q_d)) > 1e-3
+
+
+def test_a_connected_setpoint_needs_the_interpolators_step():
+    scenario = _scenario()
+    cell = add_work_cell(DiagramBuilder(), scenario)
+    plant = cell.plant
+    builder = DiagramBuilder()
+    commander = builder.AddSystem(DifferentialIkCommander(
+        plant=plant, frame_E=plant.GetFrameByName(GRASP_FRAME), model_instance=cell.model_instance,
+        period_s=0.01, max_joint_speed=CAP))
+    interpolator = builder.AddSystem(make_joint_interpolator(
+        initial_q=scenario.robot.initial_q, time_step=1.0 / 300.0))
+    builder.Connect(commander.GetOutputPort("commanded_velocity"), interpolator.get_input_port())
+    builder.Connect(interpolator.get_output_port(), commander.GetInputPort("desired_state"))
+    builder.ExportInput(commander.GetInputPort("V_WE_desired"), "V_WE")
+    builder.ExportInput(commander.GetInputPort("robot_state"), "robot_state")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("V_WE").FixValue(context, np.zeros(6))
+    diagram.GetInputPort("robot_state").FixValue(context, np.zeros(14))
+    with pytest.raises(ValueError, match="interpolator_time_step"):
+        simulator.Initialize()
+
+
 def test_legacy_commander_reproduces_its_committed_trial_bit_for_bit():
     """``tests/data/legacy_commander_trial.json`` was written by the commander before the
     drake one existed (commit 54a1dcf), and again when the tracking governor moved its
     tracking error to the interpolator's q_d and the kinematic arm's own update (the trial
-    then ends 115 mm from the goal instead of 174; its solver stops are kept): the default
+    then ends 115 mm from the goal instead of 174; its solver stops are kept), and when its q_k
+    became the interpolator's q_d (115.3 mm, the same 14 stops): the default
     (``legacy``) gives the same metrics and the same logged series, to the bit."""
     from dct_drake.trial import simulate_trial
 

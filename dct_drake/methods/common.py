@@ -82,6 +82,7 @@ def add_diff_ik(builder, inputs, *, tracking=True):
         max_joint_acceleration=MAX_JOINT_ACCELERATION,
         position_margin_rad=POSITION_MARGIN_RAD,
         tracking_model=tracking_model(inputs) if tracking else None,
+        interpolator_time_step=inputs.plant.time_step(),
     )
     if scenario.robot.commander == "drake":
         model, moving_joints = make_commander_model(scenario)

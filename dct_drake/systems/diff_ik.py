@@ -39,12 +39,37 @@ def make_joint_interpolator(*, initial_q, time_step):
     return interpolator
 
 
+def interpolator_samples(t, *, period_s, time_step):
+    """``(pending, m)`` for a control tick at time t (s): ``pending`` is 1 when one of the
+    joint interpolator's samples falls exactly at t (simultaneous with the tick, it still
+    integrates the previous command), and m is the number of its samples in (t, t_next],
+    which integrate the new one. A continuous interpolator (``time_step`` 0) gives (0, None).
+
+    Sample and tick times are the doubles n h and k period (as Drake schedules periodic
+    events), and 0.01 s is not three samples of 1/300 s exactly: at 285 of 1,000 ticks no
+    sample falls at the tick but one 1e-17 s away, so m is 2, 3 or 4 (at 1 kHz 9, 10 or 11).
+    """
+    if not time_step > 0:
+        return 0, None
+    t_next = (round(t / period_s) + 1) * period_s
+    n = math.floor(t / time_step) - 1
+    pending = 0
+    m = 0
+    while n * time_step <= t_next:
+        sample = n * time_step
+        pending += sample == t
+        m += sample > t
+        n += 1
+    return pending, m
+
+
 class SafetyLayerCommander(LeafSystem):
     """The commander's ports, state and the safety extras around a differential-IK solve
     (``dct_drake.safety``); a subclass supplies the solve (``_target``).
 
-    Every ``period_s``, at the commanded configuration q_k (q_k advances by v_k per tick, as
-    the joint interpolator does), ``_target`` gives the joint velocity for the twist (zeros,
+    Every ``period_s``, at the commanded configuration q_k (the joint interpolator's q_d when
+    ``desired_state`` is connected, see ``interpolator_samples``; otherwise q_k advances by
+    v_k per tick), ``_target`` gives the joint velocity for the twist (zeros,
     flagged, for a non-finite twist or no solution) with the J_WE it computed at q_k; then
     here: the obstacle slowdown (``OBSTACLE_PROXIMITY``), ``velocity_scale``
     (``TARGET_LOST``), the acceleration bound on the step from v_{k-1} (``ACCELERATION``),
@@ -65,8 +90,10 @@ class SafetyLayerCommander(LeafSystem):
         workspace=None,
         tracking_model=None,
         obstacle_slowdown=None,
+        interpolator_time_step=None,
     ):
         super().__init__()
+        self._interpolator_step = interpolator_time_step
         self._obstacle_slowdown = (
             safety.ObstacleSlowdown() if obstacle_slowdown is None else obstacle_slowdown
         )
@@ -125,6 +152,10 @@ class SafetyLayerCommander(LeafSystem):
         return {reason.name.lower(): int(counts[reason]) for reason in safety.SafetyReason}
 
     def _initialize(self, context, discrete_state):
+        if self._desired_port.HasValue(context) and self._interpolator_step is None:
+            raise ValueError(
+                f"{type(self).__name__}: desired_state is connected but interpolator_time_step"
+                " is not given (the joint interpolator's sample period, s; 0 if continuous)")
         q = self._state_port.Eval(context)[: self._nq]
         discrete_state.set_value(self._q_index, q)
         discrete_state.set_value(self._v_index, np.zeros(self._nq))
@@ -147,8 +178,7 @@ class SafetyLayerCommander(LeafSystem):
         S = safety.SafetyReason
         q_prev = context.get_discrete_state(self._q_index).get_value()
         v_prev = context.get_discrete_state(self._v_index).get_value()
-        # np.minimum/np.maximum: np.clip's numbers in fewer calls (a tick is ~30 of them).
-        q = np.minimum(np.maximum(q_prev + self._period * v_prev, self._lower), self._upper)
+        q, window = self._commanded_configuration(context, q_prev, v_prev)
         flags = np.zeros(safety.NUM_REASONS)
         if self._goal_port.HasValue(context):
             p_WGoal = self._goal_port.Eval(context).translation()
@@ -184,8 +214,7 @@ class SafetyLayerCommander(LeafSystem):
         # Hard promises: the cap, and no position limit crossed within the tick.
         v = np.minimum(np.maximum(v, -self._cap), self._cap)
         with np.errstate(invalid="ignore"):
-            v = np.minimum(np.maximum(v, (self._lower - q) / self._period),
-                           (self._upper - q) / self._period)
+            v = np.minimum(np.maximum(v, (self._lower - q) / window), (self._upper - q) / window)
         if not np.isfinite(v).all():
             v = np.zeros(self._nq)
         counts = context.get_discrete_state(self._counts_index).get_value()
@@ -193,6 +222,25 @@ class SafetyLayerCommander(LeafSystem):
         discrete_state.set_value(self._v_index, v)
         discrete_state.set_value(self._flags_index, flags)
         discrete_state.set_value(self._counts_index, counts + flags)
+
+    def _commanded_configuration(self, context, q_prev, v_prev):
+        """``(q_k, window)``: the configuration the new command starts from and the time
+        (s) the interpolator integrates it before the next tick. From ``desired_state`` when
+        connected: the interpolator's q_d, plus its sample simultaneous with this tick (still
+        on v_{k-1}); its samples and the ticks do not fall together at every tick, so an
+        integral of our own drifts from q_d (up to 10 mrad over 10 s). Otherwise
+        q_{k-1} + period v_{k-1}. Clamped to the position limits."""
+        if self._desired_port.HasValue(context):
+            q = self._desired_port.Eval(context)[: self._nq]
+            pending, m = interpolator_samples(
+                context.get_time(), period_s=self._period, time_step=self._interpolator_step)
+            if pending:
+                q = q + self._interpolator_step * v_prev
+            window = self._period if m is None else m * self._interpolator_step
+        else:
+            q, window = q_prev + self._period * v_prev, self._period
+        # np.minimum/np.maximum: np.clip's numbers in fewer calls (a tick is ~30 of them).
+        return np.minimum(np.maximum(q, self._lower), self._upper), window
 
     def _target(self, context, plant_context, q, v_prev, V_WE, flags):
         """``(v, J_WE)``: the joint velocity for the twist V_WE at the commanded configuration
@@ -243,8 +291,7 @@ class DifferentialIkCommander(SafetyLayerCommander):
         - safety_status
         - safety_counts
 
-    Every ``period_s``, at the commanded configuration q_k (q_k advances by v_k per tick, as
-    the joint interpolator does):
+    Every ``period_s``, at the commanded configuration q_k (see ``desired_state`` below):
 
     1. a non-finite twist halts the arm (``STALE_INPUT``); otherwise the twist's linear part
        toward the table or beyond the reach is cut by the workspace barrier (``WORKSPACE``);
@@ -271,7 +318,10 @@ class DifferentialIkCommander(SafetyLayerCommander):
     (``ObstacleClearanceMonitor.closest_moving``): a motion toward it within
     ``obstacle_slowdown.slowdown_m`` is slowed (``OBSTACLE_PROXIMITY``), before the step bounds.
     ``desired_state``, when connected, is the joint interpolator's ``[q_d, v_d]``, what the arm
-    is fed: the governor takes its tracking error from that q_d rather than from q_k.
+    is fed (``interpolator_time_step``, s, is its sample period): q_k is that q_d, and the
+    position limits bound the new command over the samples that integrate it, so q_d stays
+    within them; the governor takes its tracking error from q_d. Unconnected, q_k advances
+    by v_k per tick.
     """
 
     def __init__(
@@ -289,12 +339,14 @@ class DifferentialIkCommander(SafetyLayerCommander):
         workspace=None,
         tracking_model=None,
         obstacle_slowdown=None,
+        interpolator_time_step=None,
     ):
         super().__init__(
             plant=plant, frame_E=frame_E, model_instance=model_instance, period_s=period_s,
             max_joint_speed=max_joint_speed, max_joint_acceleration=max_joint_acceleration,
             position_margin_rad=position_margin_rad, workspace=workspace,
-            tracking_model=tracking_model, obstacle_slowdown=obstacle_slowdown)
+            tracking_model=tracking_model, obstacle_slowdown=obstacle_slowdown,
+            interpolator_time_step=interpolator_time_step)
         # The QP's acceleration window makes it pick the best velocity near the last one:
         # without it the box-bound solutions jump between ticks and the arm chatters (tried:
         # translation_fast_sideways then fails with 30 band exits). When no velocity in the

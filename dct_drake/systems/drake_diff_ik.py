@@ -200,6 +200,7 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         workspace=None,
         tracking_model=None,
         obstacle_slowdown=None,
+        interpolator_time_step=None,
         safety_distance_m=SAFETY_DISTANCE_M,
         influence_distance_m=INFLUENCE_DISTANCE_M,
     ):
@@ -212,7 +213,8 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
             plant=plant, frame_E=frame_E, model_instance=model_instance, period_s=period_s,
             max_joint_speed=max_joint_speed, max_joint_acceleration=max_joint_acceleration,
             position_margin_rad=position_margin_rad, workspace=workspace,
-            tracking_model=tracking_model, obstacle_slowdown=obstacle_slowdown)
+            tracking_model=tracking_model, obstacle_slowdown=obstacle_slowdown,
+            interpolator_time_step=interpolator_time_step)
         model_plant = collision_model.plant()
         robot = model_plant.GetModelInstanceByName(plant.GetModelInstanceName(model_instance))
         arm_joints = [plant.get_joint(index) for index in plant.GetJointIndices(model_instance)
