@@ -399,8 +399,11 @@ class DifferentialIkCommander(SafetyLayerCommander):
         flags[S.JOINT_LIMIT] = bool(np.any((near_lo & (v < 0)) | (near_hi & (v > 0))))
         if np.any(v != 0.0):
             condition = safety.jacobian_condition(J)
-            condition_next = safety.jacobian_condition(
-                self._jacobian(plant_context, q + self._period * v))
+            condition_next = condition
+            # At or below the slowdown threshold the rule's factor is 1 whatever comes next.
+            if not condition <= self._safety.condition_slowdown:
+                condition_next = safety.jacobian_condition(
+                    self._jacobian(plant_context, q + self._period * v))
             scale = safety.singularity_scale(condition, condition_next, self._safety)
             flags[S.SINGULARITY_STOP] = scale == 0.0
             flags[S.SINGULARITY_SLOWDOWN] = 0.0 < scale < 1.0
