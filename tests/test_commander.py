@@ -314,17 +314,16 @@ def test_interpolator_samples_count_the_samples_drake_schedules():
     assert interpolator_samples(0.37, period_s=0.01, time_step=0.0) == (0, None)
 
 
-def _zigzag_then_rest(connect_desired):
-    """The legacy commander and its joint interpolator, a 0.2 m/s twist along x reversed every
-    0.2 s for 4 s, then 1 s of rest (no centering: the rest is still); the commander's q_k and the interpolator's q_d at the
-    end (both at rest)."""
-    scenario = _scenario()
-    builder = DiagramBuilder()
+def _commander_loop(scenario, *, connect_desired=True, **commander_arguments):
+    """A legacy commander feeding its joint interpolator (300 Hz), the interpolator's state fed
+    back as ``desired_state`` when ``connect_desired``; returns (diagram, commander,
+    interpolator) with the twist and the arm state exported (``V_WE``, ``robot_state``)."""
     cell = add_work_cell(DiagramBuilder(), scenario)
     plant = cell.plant
+    builder = DiagramBuilder()
     commander = builder.AddSystem(DifferentialIkCommander(
         plant=plant, frame_E=plant.GetFrameByName(GRASP_FRAME), model_instance=cell.model_instance,
-        period_s=0.01, max_joint_speed=CAP, centering_gain=0.0, interpolator_time_step=1.0 / 300.0))
+        period_s=0.01, max_joint_speed=CAP, **commander_arguments))
     interpolator = builder.AddSystem(make_joint_interpolator(
         initial_q=scenario.robot.initial_q, time_step=1.0 / 300.0))
     builder.Connect(commander.GetOutputPort("commanded_velocity"), interpolator.get_input_port())
@@ -332,7 +331,17 @@ def _zigzag_then_rest(connect_desired):
         builder.Connect(interpolator.get_output_port(), commander.GetInputPort("desired_state"))
     builder.ExportInput(commander.GetInputPort("V_WE_desired"), "V_WE")
     builder.ExportInput(commander.GetInputPort("robot_state"), "robot_state")
-    diagram = builder.Build()
+    return builder.Build(), commander, interpolator
+
+
+def _zigzag_then_rest(connect_desired):
+    """A 0.2 m/s twist along x reversed every 0.2 s for 4 s, then 1 s of rest (no centering:
+    the rest is still), through ``_commander_loop``; the commander's q_k and the
+    interpolator's q_d at the end (both at rest)."""
+    scenario = _scenario()
+    diagram, commander, interpolator = _commander_loop(
+        scenario, connect_desired=connect_desired, centering_gain=0.0,
+        interpolator_time_step=1.0 / 300.0)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     q0 = np.asarray(scenario.robot.initial_q, dtype=float)
@@ -361,20 +370,7 @@ def test_the_commanders_configuration_is_the_interpolators_setpoint():
 
 
 def test_a_connected_setpoint_needs_the_interpolators_step():
-    scenario = _scenario()
-    cell = add_work_cell(DiagramBuilder(), scenario)
-    plant = cell.plant
-    builder = DiagramBuilder()
-    commander = builder.AddSystem(DifferentialIkCommander(
-        plant=plant, frame_E=plant.GetFrameByName(GRASP_FRAME), model_instance=cell.model_instance,
-        period_s=0.01, max_joint_speed=CAP))
-    interpolator = builder.AddSystem(make_joint_interpolator(
-        initial_q=scenario.robot.initial_q, time_step=1.0 / 300.0))
-    builder.Connect(commander.GetOutputPort("commanded_velocity"), interpolator.get_input_port())
-    builder.Connect(interpolator.get_output_port(), commander.GetInputPort("desired_state"))
-    builder.ExportInput(commander.GetInputPort("V_WE_desired"), "V_WE")
-    builder.ExportInput(commander.GetInputPort("robot_state"), "robot_state")
-    diagram = builder.Build()
+    diagram, _, _ = _commander_loop(_scenario())
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     diagram.GetInputPort("V_WE").FixValue(context, np.zeros(6))
