@@ -2,13 +2,14 @@
 # Table I on the test split, run once: every method on the shared goal estimate (dct-paper on
 # the paper's raw goal), the paper's 20 scenarios, the kinematic arm, 2 workers; the same
 # trials with every method on the raw goal (the credit table); then the tables, the paired
-# differences against dct, the settling bounds and the scorecard. ATTEMPTS (default 5, the
-# attempts run so far) per scenario; PROFILES (default: both) the detector profiles. A re-run
-# resumes from the trials under out/.
+# differences against dct, the settling bounds and the scorecard. ATTEMPTS (default 10) per
+# scenario on the shared estimate, RAW_ATTEMPTS (default 5) on the raw goal; PROFILES
+# (default: both) the detector profiles. A re-run resumes from the trials under out/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=experiments/table1-test
-attempts=${ATTEMPTS:-5}
+attempts=${ATTEMPTS:-10}
+raw_attempts=${RAW_ATTEMPTS:-5}
 methods=dct,dct-paper,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 raw_methods=dct,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 tables=()
@@ -18,7 +19,7 @@ for profile in ${PROFILES:-learned_keypoints marker}; do
   mkdir -p "$dest"
   dct-drake bench --split test --attempts "$attempts" --workers 2 --profile "$profile" \
     --methods "$methods" --out "$out"
-  dct-drake bench --split test --attempts "$attempts" --workers 2 --profile "$profile" \
+  dct-drake bench --split test --attempts "$raw_attempts" --workers 2 --profile "$profile" \
     --estimator raw --methods "$raw_methods" --out "${out}_raw"
   cp "$out/results.csv" "$out/error_vs_time.png" "$out/paths_3d.png" \
     "$out/success_by_category.png" "$dest/"
