@@ -3,13 +3,13 @@
 # the paper's raw goal), the paper's 20 scenarios, the kinematic arm, 2 workers; the same
 # trials with every method on the raw goal (the credit table); then the tables, the paired
 # differences against dct, the settling bounds and the scorecard. ATTEMPTS (default 10) per
-# scenario on the shared estimate, RAW_ATTEMPTS (default 5) on the raw goal; PROFILES
+# scenario on the shared estimate, RAW_ATTEMPTS (default: ATTEMPTS) on the raw goal; PROFILES
 # (default: both) the detector profiles. A re-run resumes from the trials under out/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=experiments/table1-test
 attempts=${ATTEMPTS:-10}
-raw_attempts=${RAW_ATTEMPTS:-5}
+raw_attempts=${RAW_ATTEMPTS:-$attempts}
 methods=dct,dct-paper,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 raw_methods=dct,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 tables=()
