@@ -263,8 +263,8 @@ class SafetyLayerCommander(LeafSystem):
         """The tracking governor's prediction, or None when the screen says the cap is out
         of reach (or the measured state is not finite)."""
         if self._desired_port.HasValue(context):
-            # What the arm is fed: the interpolator's q_d drifts from q_k by up to 10 mrad,
-            # since its samples and the ticks fall a few 1e-17 s apart at some ticks.
+            # The interpolator's state as read, without the sample simultaneous with this
+            # tick that q_k adds: the governor's arm model starts from that state.
             q = self._desired_port.Eval(context)[: self._nq]
         return safety.screened_prediction(
             self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
