@@ -14,7 +14,12 @@ from dct_drake.diagram import build_tracking_diagram
 from dct_drake.methods import METHODS, PAPER_METHODS, MethodError, MethodSpec
 from dct_drake.scenario import ScenarioError, load_scenario, with_plant, with_profile
 from dct_drake.sweep.variants import apply_variant
-from dct_drake.systems.goal_estimation import ModelKeypoints, add_goal_estimation
+from dct_drake.systems.goal_estimation import (
+    GoalFilterSystem,
+    ModelKeypoints,
+    add_goal_estimation,
+)
+from dct_drake.trial import simulate_trial
 from dct_drake.target_motion import box_corners
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -50,6 +55,46 @@ def test_model_keypoints_are_the_corners_at_the_goal_and_wait_for_a_measurement(
                                    atol=1e-12)
     # The grasp frame of the target those corners describe is the goal itself.
     np.testing.assert_allclose(p_WK.mean(axis=0), X_WT.translation(), atol=1e-12)
+
+
+def _filter_a_target_that_stops(*, every_tick):
+    """(estimate, twist) of a GoalFilterSystem at 100 Hz after 1 s of a goal moving at
+    0.1 m/s along x and 1 s standing at x = 0.1 m, fed the present value at every tick."""
+    system = GoalFilterSystem(period_s=0.01, every_tick=every_tick)
+    simulator = Simulator(system)
+    context = simulator.get_mutable_context()
+    port = system.GetInputPort("X_WGoal")
+    for k in range(201):
+        t = 0.01 * k
+        port.FixValue(context, RigidTransform([0.1 * min(t, 1.0), 0.0, 0.3]))
+        simulator.AdvanceTo(t + 0.005)
+    pose = system.GetOutputPort("X_WGoal_filtered").Eval(context)
+    return pose.translation(), system.GetOutputPort("V_WGoal").Eval(context)
+
+
+def test_with_ground_truth_every_tick_is_a_measurement_so_a_stopped_target_is_seen_standing():
+    """Ground truth is the present value, so an unchanged value is a measurement too; read
+    as a held frame (unchanged: no new measurement) the filter would coast on at the twist
+    it had when the goal stopped."""
+    p, V = _filter_a_target_that_stops(every_tick=True)
+    np.testing.assert_allclose(p, [0.1, 0.0, 0.3], atol=1e-3)
+    assert np.linalg.norm(V[3:]) < 0.005
+    p_held, V_held = _filter_a_target_that_stops(every_tick=False)
+    assert p_held[0] > 0.15 and V_held[3] > 0.05
+
+
+def test_the_stage_measures_ground_truth_at_every_tick_and_the_arm_holds_a_stopped_target():
+    """Ground-truth perception through the shared filter: the target of `translation` stops
+    at 5 s; pbvs, reading the filtered goal, holds it (a filter that took an unchanged
+    value for no measurement coasted away at the target's last speed: 30 mm/s)."""
+    scenario = dc.replace(
+        load_scenario(SCENARIOS / "translation.yaml", overrides="duration_s: 7.0"),
+        perception=dc.replace(load_scenario(SCENARIOS / "translation.yaml").perception,
+                              mode="ground_truth"))
+    result = simulate_trial(with_plant(scenario, "kinematic"), "pbvs")
+    assert result.estimator == "filtered"
+    assert result.metrics.success
+    assert result.metrics.position_error_mm < 1.0
 
 
 def test_an_unknown_estimator_is_refused_by_the_stage_the_spec_and_the_scenario():

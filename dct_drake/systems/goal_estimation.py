@@ -51,16 +51,20 @@ class GoalFilterSystem(LeafSystem):
 
     Every ``period_s`` the input is compared with the last value the filter took: the
     perception side holds its estimate between accepted frames, so a changed value is a new
-    measurement. Its capture time is ``capture_time(t)`` (the camera's known schedule; the
-    tick time with ground-truth perception). The outputs are the estimate at the present
+    measurement. With ``every_tick`` (ground-truth perception: the input is the present
+    truth, not a held frame) every tick is one, changed or not: a target that stops must be
+    measured standing, or the filter would coast on at its last twist. The capture time is
+    ``capture_time(t)`` (the camera's known schedule; the tick time with ground-truth
+    perception). The outputs are the estimate at the present
     time: pose, twist ``[w; v]`` (rad/s, m/s; world, about the goal's origin) and the
     per-axis standard deviation of the pose ``[rotation; position]`` (rad, m). Before the
     first measurement they are the input, zero and NaN.
     """
 
-    def __init__(self, *, period_s, capture_time=None, make_filter=None):
+    def __init__(self, *, period_s, capture_time=None, make_filter=None, every_tick=False):
         super().__init__()
         self._capture_time = capture_time if capture_time is not None else (lambda t: t)
+        self._every_tick = bool(every_tick)
         self._make_filter = make_filter if make_filter is not None else GoalFilter
         self._goal_port = self.DeclareAbstractInputPort("X_WGoal", Value(RigidTransform()))
         # (filter, last measured 3x4 matrix)
@@ -97,7 +101,7 @@ class GoalFilterSystem(LeafSystem):
         goal_filter, last = context.get_abstract_state(self._state_index).get_value().value
         X = self._goal_port.Eval(context)
         M = X.GetAsMatrix34()
-        if last is not None and np.array_equal(M, last):
+        if not self._every_tick and last is not None and np.array_equal(M, last):
             return
         if not np.all(np.isfinite(M)):
             return
@@ -223,7 +227,8 @@ def add_goal_estimation(builder, *, estimator, goal_filter_config, perception, c
     goal = builder.AddNamedSystem("goal_filter", GoalFilterSystem(
         period_s=1.0 / control_rate_hz,
         capture_time=goal_capture_time(perception, control_rate_hz),
-        make_filter=goal_filter_factory(goal_filter_config)))
+        make_filter=goal_filter_factory(goal_filter_config),
+        every_tick=perception.mode == "ground_truth"))
     builder.Connect(X_WGoal, goal.GetInputPort("X_WGoal"))
     corners = builder.AddNamedSystem("goal_keypoints", ModelKeypoints(X_TG=X_TG, p_TK=p_TK))
     builder.Connect(goal.GetOutputPort("X_WGoal_filtered"), corners.GetInputPort("X_WGoal"))
