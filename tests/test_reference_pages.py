@@ -113,6 +113,8 @@ def test_the_site_hook_adds_the_generated_pages_and_the_repository_files(tmp_pat
     # in tmp_path, not in the repository's .cache/, where the build's own pages stay.
     monkeypatch.setattr(report, "report_files", functools.partial(report.report_files,
                                                                   n_boot=200))
+    # Nor their figures (drawing them was half of this test's time): a PNG signature stands in.
+    monkeypatch.setattr(report, "sr_duration_figure", lambda rows, title: b"\x89PNG\r\n")
     config = load_config(str(REPO / "mkdocs.yml"), site_dir=str(tmp_path / "site"))
     (loaded,) = config["hooks"].values()  # mkdocs's own import of the hook
     monkeypatch.setattr(loaded, "REPORT_CACHE", tmp_path / "results-report")
