@@ -1,7 +1,9 @@
 """Issue #24's screen of dct's per-tick eta (dev seed of each scenario, learned keypoints, the
 kinematic arm): per trial the success, the controller-caused band exits and their times, how
-often eta changes, and which limit of ``time_scaling.choose_eta`` bound each choice (a spy on
-it: the fastest eta of the window, the joint speed cap or the braking limit). ``--variant``
+often eta changes, which limit of ``time_scaling.choose_eta`` bound each choice (a spy on it:
+the fastest eta of the window, the joint speed cap or the braking limit), and the goal
+estimate's position error and the filter's own position sigma (the norm of its three axes) at
+the exits and elsewhere. ``--variant``
 patches one change into the choice for the screen:
 
 - ``none``: the code as it is;
@@ -18,6 +20,8 @@ import dataclasses
 import math
 
 import numpy as np
+
+from pydrake.systems.primitives import LogVectorOutput
 
 import dct_drake.systems.dct as dct_system
 from dct_drake import time_scaling
@@ -64,6 +68,23 @@ def spy(variant, counts):
     return choose
 
 
+def sigma_logger():
+    """(extend, advance, logs) for simulate_trial: ``logs["sigma"]`` is the filter's sigma
+    (rotation; position) at the control rate once the trial ran."""
+    loggers, logs = {}, {}
+
+    def extend(builder, station, controller):
+        loggers["sigma"] = LogVectorOutput(station.outputs["goal.sigma_WGoal"], builder,
+                                           publish_period=0.01)
+
+    def advance(simulator, tracking, duration_s):
+        simulator.Initialize()
+        simulator.AdvanceTo(duration_s)
+        logs["sigma"] = loggers["sigma"].FindLog(simulator.get_context()).data().T.copy()
+
+    return extend, advance, logs
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--scenarios", nargs="+", required=True)
@@ -75,19 +96,28 @@ def main():
         dct_system.choose_eta = spy(args.variant, counts)
         scenario = with_commander(load_scenario(scenarios_dir() / f"{name}.yaml"),
                                   args.commander)
-        result = simulate_trial(scenario, "dct", plant="kinematic", profile="learned_keypoints")
+        extend, advance, logs = sigma_logger()
+        result = simulate_trial(scenario, "dct", plant="kinematic", profile="learned_keypoints",
+                                extend=extend, advance=advance)
         log, metrics = result.log, result.metrics
         k, by_target = band_exit_causes(log.t, log.p_WG, log.p_WGoal, metrics.overshoot_band_m)
         eta = result.series["control_point"][:, 7]
         estimate = vector_to_poses(result.series["X_WGoal_estimated"])[0]
         goal_error = np.linalg.norm(estimate - log.p_WGoal, axis=1) * 1e3
+        n = min(len(goal_error), len(logs["sigma"]))
+        sigma = np.linalg.norm(logs["sigma"][:n, 3:], axis=1) * 1e3
+        large = goal_error[:n] > 3.0
+        exits = [i for i, c in zip(k, by_target) if not c and i < n]
         print(f"{name} {args.commander} {args.variant}: success {metrics.success}, "
               f"controller exits {metrics.band_exits_controller} at t = "
               f"{[round(float(log.t[i]), 2) for i, c in zip(k, by_target) if not c]} s, "
               f"eta changes at {int(np.sum(np.diff(eta) != 0))} of {len(eta)} ticks, "
               f"bound by {dict(counts)}; the goal estimate's position error at the exits "
               f"{[round(float(goal_error[i]), 1) for i, c in zip(k, by_target) if not c]} mm, "
-              f"its median {np.median(goal_error):.1f} mm", flush=True)
+              f"its median {np.median(goal_error):.1f} mm; the filter's sigma at the exits "
+              f"{[round(float(sigma[i]), 1) for i in exits]} mm, its median where the error "
+              f"is above 3 mm {np.nanmedian(sigma[large]):.1f} mm and elsewhere "
+              f"{np.nanmedian(sigma[~large]):.1f} mm", flush=True)
 
 
 if __name__ == "__main__":
