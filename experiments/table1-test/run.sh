@@ -5,6 +5,9 @@
 # differences against dct, the settling bounds and the scorecard. ATTEMPTS (default 10) per
 # scenario on the shared estimate, RAW_ATTEMPTS (default: ATTEMPTS) on the raw goal; PROFILES
 # (default: both) the detector profiles. A re-run resumes from the trials under out/.
+# TABLES_ONLY=1 runs no trial: the tables from the stores' results.csv under OUT_ROOT
+# (default out), e.g. stores a run in another worktree left (a store resumes only from its
+# own checkout: the scenarios' digests key its trials).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=experiments/table1-test
@@ -14,13 +17,15 @@ methods=dct,dct-paper,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 raw_methods=dct,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 tables=()
 for profile in ${PROFILES:-learned_keypoints marker}; do
-  out=out/table1_test_$profile
+  out=${OUT_ROOT:-out}/table1_test_$profile
   dest=$here/$profile
   mkdir -p "$dest"
-  dct-drake bench --split test --attempts "$attempts" --workers 2 --profile "$profile" \
-    --methods "$methods" --out "$out"
-  dct-drake bench --split test --attempts "$raw_attempts" --workers 2 --profile "$profile" \
-    --estimator raw --methods "$raw_methods" --out "${out}_raw"
+  if [ -z "${TABLES_ONLY:-}" ]; then
+    dct-drake bench --split test --attempts "$attempts" --workers 2 --profile "$profile" \
+      --methods "$methods" --out "$out"
+    dct-drake bench --split test --attempts "$raw_attempts" --workers 2 --profile "$profile" \
+      --estimator raw --methods "$raw_methods" --out "${out}_raw"
+  fi
   cp "$out/results.csv" "$out/error_vs_time.png" "$out/paths_3d.png" \
     "$out/success_by_category.png" "$dest/"
   cp "${out}_raw/results.csv" "$dest/results_raw.csv"
