@@ -6,14 +6,18 @@ Run: python benchmarks/bench_scaling.py [--trials 4] [--duration 3] [--repeats 3
 
 The batch is ``--trials`` attempts (seeds 0, 1, ...) of the mixed-disturbance scenario for each
 of ``--methods``, ``--duration`` simulated seconds each, the plot series not kept. Each
-configuration (executor x workers) runs the whole batch ``--repeats`` times; a repeat is timed
+configuration (executor x workers) runs the whole batch ``--repeats`` times, the
+configurations taking turns; a repeat is timed
 from starting the executor (spawning the pool, or the LocalCluster's scheduler and workers)
 to the last record, since a sweep pays that too; the Dask startup (scheduler and workers up)
 is printed beside it ("-" for the local pool, which spawns its processes at the first
 submissions, inside the batch).
 Printed per configuration: the median trials per minute, the median startup (s) and the
-speed-up over the same executor at the first worker count. The PNG shows the medians with the
-min-max range of the repeats.
+speed-up over the same executor at the first worker count; then the steady rate, which leaves
+out what a long sweep pays once (the startup and each worker process's first trial, which
+imports Drake and parses the models): workers x 60 / the median wall time (s) of the other
+trials, each timed inside its worker. The PNG shows the medians with the min-max range of the
+repeats.
 
 Scaling can only be read on cores no other work uses: on a shared machine the numbers are the
 machine's load as much as the executors'. ``--plant`` sets every trial's arm model (a variant
@@ -21,23 +25,42 @@ step, ``dct_drake.sweep.variants``).
 """
 
 import argparse
+import os
 from pathlib import Path
 import statistics
 import time
 
 from dct_drake.models import scenarios_dir
-from dct_drake.sweep import make_executor, make_tasks, resolve_scenarios
+from dct_drake.sweep import make_executor, make_tasks, resolve_scenarios, run_trial_task
+
+
+def _timed_trial(task):
+    """``run_trial_task`` with the worker's process id and the trial's start and end
+    (``time.time``, comparable across the processes of one machine)."""
+    start = time.time()
+    record = run_trial_task(task)
+    return record, os.getpid(), start, time.time()
 
 
 def _time_batch(kind, workers, tasks):
-    """(wall s of startup + batch, startup s, trials that raised or were lost)."""
+    """(wall s of startup + batch, startup s, trials that raised or were lost, wall s of
+    every trial but each worker process's first)."""
     start = time.perf_counter()
     executor = make_executor(kind, workers=workers)
+    bad, timed = 0, []
     with executor:
         started = time.perf_counter()
-        bad = sum(1 for done in executor.run(tasks) if done.record is None or done.record["error"])
+        for done in executor.run(tasks, function=_timed_trial):
+            if done.record is None or done.record[0]["error"]:
+                bad += 1
+            else:
+                timed.append(done.record[1:])
     end = time.perf_counter()
-    return end - start, started - start, bad
+    first = {}
+    for pid, t0, _ in timed:
+        first[pid] = min(first.get(pid, t0), t0)
+    warm = [t1 - t0 for pid, t0, t1 in timed if t0 != first[pid]]
+    return end - start, started - start, bad, warm
 
 
 def _plot(path, results, args):
@@ -91,23 +114,29 @@ def main():
           f"{args.duration:g} s simulated each; median of {args.repeats} repeats, startup "
           "included")
     print(f"  {'executor':<8s} {'workers':>7s} {'trials/min':>11s} {'startup s':>10s} "
-          f"{'speed-up':>9s}")
-    results = {}
+          f"{'speed-up':>9s} {'steady/min':>11s} {'warm trial s':>13s}")
+    # Repeats outermost: every configuration sees the same drift of the machine's speed.
+    configs = [(kind, workers) for kind in args.executors for workers in args.workers]
+    results = {c: [] for c in configs}
+    startups = {c: [] for c in configs}
+    warm = {c: [] for c in configs}
+    for _ in range(args.repeats):
+        for kind, workers in configs:
+            wall, startup, bad, warm_walls = _time_batch(kind, workers, tasks)
+            if bad:
+                raise SystemExit(f"{kind} x {workers}: {bad} trial(s) raised or were lost")
+            results[(kind, workers)].append(60.0 * len(tasks) / wall)
+            startups[(kind, workers)].append(startup)
+            warm[(kind, workers)].extend(warm_walls)
     for kind in args.executors:
-        base = None
+        base = statistics.median(results[(kind, args.workers[0])])
         for workers in args.workers:
-            rates, startups = [], []
-            for _ in range(args.repeats):
-                wall, startup, bad = _time_batch(kind, workers, tasks)
-                if bad:
-                    raise SystemExit(f"{kind} x {workers}: {bad} trial(s) raised or were lost")
-                rates.append(60.0 * len(tasks) / wall)
-                startups.append(startup)
-            results[(kind, workers)] = rates
-            rate = statistics.median(rates)
-            base = base or rate
-            startup = "-" if kind == "local" else f"{statistics.median(startups):.2f}"
-            print(f"  {kind:<8s} {workers:7d} {rate:11.1f} {startup:>10s} {rate / base:8.2f}x")
+            rate = statistics.median(results[(kind, workers)])
+            startup = ("-" if kind == "local" else
+                       f"{statistics.median(startups[(kind, workers)]):.2f}")
+            trial_s = statistics.median(warm[(kind, workers)] or [float("nan")])
+            print(f"  {kind:<8s} {workers:7d} {rate:11.1f} {startup:>10s} {rate / base:8.2f}x "
+                  f"{60.0 * workers / trial_s:11.1f} {trial_s:13.2f}")
     _plot(args.png, results, args)
     print(f"wrote {args.png}")
 

@@ -6,11 +6,14 @@ import csv
 import dataclasses as dc
 import json
 import math
+import os
 from pathlib import Path
+import warnings
 
 import pytest
 
 from dct_drake import sweep
+from dct_drake.sweep import executors
 from dct_drake.suite import SuiteError, load_suite
 from dct_drake.sweep.cli import trial_variant
 from dct_drake.methods import METHODS
@@ -432,6 +435,12 @@ def test_dask_cluster_gives_the_local_pools_records_and_resumes(tmp_path):
         for name, values in by_local[key]["series"].items():
             np.testing.assert_array_equal(by_dask[key]["series"][name], values)
     assert remote.table_md == local.table_md
+    # The local cluster's workers run without Dask's profiler and fast monitors (they slowed
+    # a trial by a quarter).
+    with sweep.DaskExecutor(workers=2) as executor:
+        settings = list(executor.client.run(executors._worker_settings).values())
+    assert settings == [executors.DASK_WORKER_CONFIG] * 2
+    assert settings[0]["distributed.worker.profile.enabled"] is False
 
     # Resumable as the local pool: nothing runs again; a lost record runs again, alone.
     again = sweep.run_bench(scenarios, methods, attempts=1, out_dir=dask_out, duration_s=0.4,
@@ -443,9 +452,11 @@ def test_dask_cluster_gives_the_local_pools_records_and_resumes(tmp_path):
 
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
-        resumed = sweep.run_bench(
-            scenarios, methods, attempts=1, out_dir=dask_out, duration_s=0.4,
-            executor=sweep.DaskExecutor(address=cluster.scheduler_address))
+        # That cluster's worker runs Dask's profiler (the default): said, not refused.
+        with pytest.warns(RuntimeWarning, match="PROFILE__ENABLED=False"):
+            resumed = sweep.run_bench(
+                scenarios, methods, attempts=1, out_dir=dask_out, duration_s=0.4,
+                executor=sweep.DaskExecutor(address=cluster.scheduler_address))
     assert (resumed.ran, resumed.skipped) == (1, 2)
     assert _comparable(_stored(dask_out)[("mixed_disturbance", "pbvs", 0)]) == _comparable(
         by_local[("mixed_disturbance", "pbvs", 0)])
@@ -468,7 +479,8 @@ def _dask_cluster_of_processes(folder, workers):
     worker = subprocess.Popen(
         [str(dask), "worker", "--scheduler-file", str(scheduler_file), "--nworkers",
          str(workers), "--nthreads", "1", "--no-dashboard"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=folder)
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=folder,
+        env=os.environ | executors.DASK_WORKER_ENVIRONMENT)
     from distributed import Client
 
     deadline = time.monotonic() + 120
@@ -493,14 +505,19 @@ def test_a_cluster_of_separate_processes_runs_the_sweep_as_the_local_pool(tmp_pa
                            out_dir=tmp_path / "here", duration_s=0.4)
     scheduler, worker, address = _dask_cluster_of_processes(tmp_path, 2)
     try:
-        remote = sweep.run_bench(scenarios, methods, attempts=1, out_dir=tmp_path / "remote",
-                                 duration_s=0.4, executor=sweep.DaskExecutor(address=address))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            remote = sweep.run_bench(scenarios, methods, attempts=1,
+                                     out_dir=tmp_path / "remote", duration_s=0.4,
+                                     executor=sweep.DaskExecutor(address=address))
     finally:
         for process in (worker, scheduler):
             process.terminate()
         for process in (worker, scheduler):
             process.wait(timeout=60)
     assert (here.ran, remote.ran, remote.errors, remote.not_run) == (2, 2, 0, 0)
+    # Workers started as the docs say run without Dask's profiler: no warning.
+    assert not [w for w in caught if "profiler" in str(w.message)]
     by_here, by_remote = _stored(tmp_path / "here"), _stored(tmp_path / "remote")
     assert set(by_here) == set(by_remote) == {("mixed_disturbance", m, 0) for m in methods}
     for key in by_here:

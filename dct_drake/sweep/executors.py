@@ -18,12 +18,31 @@ import dataclasses as dc
 import multiprocessing
 import os
 import signal
+import warnings
 
 from dct_drake.sweep.plan import BenchError
 from dct_drake.sweep.tasks import run_trial_task
 
 EXECUTORS = ("local", "dask")
 """The ``--executor`` choices."""
+
+DASK_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask configuration of the workers a sweep starts. A worker's event loop shares the GIL with
+the trial's Python systems: Dask's statistical profiler (a stack sample of every worker thread
+every 10 ms) and its 20 ms tick, 100 ms memory check and 500 ms system monitor made a trial
+20-30 % slower than in the local pool (`experiments/sweep-scaling`). Remote workers read the
+same settings from their environment (``DASK_WORKER_ENVIRONMENT``)."""
+
+DASK_WORKER_ENVIRONMENT = {
+    "DASK_" + key.upper().replace(".", "__").replace("-", "_"): str(value)
+    for key, value in DASK_WORKER_CONFIG.items()
+}
+"""``DASK_WORKER_CONFIG`` as environment variables, for ``dask worker``."""
 
 
 @dc.dataclass(kw_only=True)
@@ -132,12 +151,22 @@ class LocalExecutor:
         return finished
 
 
+def _worker_settings():
+    """This process's values of ``DASK_WORKER_CONFIG``'s keys (on a worker, through
+    ``Client.run``)."""
+    import dask
+
+    return {key: dask.config.get(key) for key in DASK_WORKER_CONFIG}
+
+
 class DaskExecutor:
     """A Dask ``distributed`` cluster: the scheduler at ``address`` (``tcp://host:8786``), or
     without one a ``LocalCluster`` of ``workers`` processes with one thread each.
 
     Run remote workers with one thread each (``dask worker ADDRESS --nthreads 1 --nworkers
-    N``): a trial is single-threaded Python and C++, so threads would only share one GIL.
+    N``): a trial is single-threaded Python and C++, so threads would only share one GIL; and
+    without Dask's profiler and fast monitors (``DASK_WORKER_ENVIRONMENT``; a warning says when
+    a worker runs them). The local cluster's workers are started so.
     Every worker needs this package installed and the scenario files at the paths the sweep
     resolved (the same checkout path, or a shared filesystem); a worker whose scenario differs
     loses the trial (``ScenarioMismatch``) instead of recording it.
@@ -164,11 +193,15 @@ class DaskExecutor:
     def __enter__(self):
         from distributed import Client, LocalCluster
 
+        import dask
+
         if self.address is None:
-            self._cluster = LocalCluster(
-                n_workers=self.workers, threads_per_worker=1, processes=True,
-                dashboard_address=None,
-            )
+            # The nanny hands its configuration to the worker process it spawns.
+            with dask.config.set(DASK_WORKER_CONFIG):
+                self._cluster = LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1, processes=True,
+                    dashboard_address=None,
+                )
             self._client = Client(self._cluster)
         else:
             try:
@@ -176,6 +209,14 @@ class DaskExecutor:
             except (OSError, TimeoutError) as e:
                 raise BenchError(f"--address: cannot reach the Dask scheduler at "
                                  f"{self.address}: {e}") from e
+            unlike = {worker for worker, settings in self._client.run(_worker_settings).items()
+                      if settings != DASK_WORKER_CONFIG}
+            if unlike:
+                warnings.warn(
+                    f"{len(unlike)} Dask worker(s) run Dask's profiler or its fast monitors, "
+                    "which slow a trial by a quarter; start them with "
+                    + " ".join(f"{k}={v}" for k, v in DASK_WORKER_ENVIRONMENT.items()),
+                    RuntimeWarning, stacklevel=2)
         return self
 
     def __exit__(self, *exc):
