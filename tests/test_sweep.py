@@ -680,3 +680,10 @@ def test_a_variant_is_plain_data_keyed_apart_from_the_base_trial(tmp_path):
     assert sweep.drop_neutral(scenario, (
         ("fault", "dropout_rate", 0.0), ("noise", 0.5), ("fault", "latency_s", 0.0),
         ("plant", "dynamic"))) == (("fault", "latency_s", 0.0),)
+
+
+def test_the_cluster_recipe_sets_every_dask_worker_setting():
+    """docs/sweeps.md's `dask worker` recipe exports each of ``DASK_WORKER_ENVIRONMENT``."""
+    recipe = (Path(__file__).resolve().parents[1] / "docs" / "sweeps.md").read_text()
+    for name, value in executors.DASK_WORKER_ENVIRONMENT.items():
+        assert f"{name}={value}" in recipe, name

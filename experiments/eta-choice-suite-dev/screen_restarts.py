@@ -14,21 +14,9 @@ import numpy as np
 from dct_drake.metrics import band_exit_causes
 from dct_drake.models import scenarios_dir
 from dct_drake.scenario import load_scenario, with_commander
-from dct_drake.systems.goal_estimation import GoalFilterSystem
 from dct_drake.trial import simulate_trial
 
 TICK_S = 0.01
-
-
-def goal_filter_system(system):
-    """The ``GoalFilterSystem`` inside ``system`` (a Diagram, searched depth first)."""
-    if isinstance(system, GoalFilterSystem):
-        return system
-    for child in getattr(system, "GetSystems", list)():
-        found = goal_filter_system(child)
-        if found is not None:
-            return found
-    return None
 
 
 def filter_recorder(rows):
@@ -36,7 +24,7 @@ def filter_recorder(rows):
     far, at-rest model in use) to ``rows``."""
     def advance(simulator, tracking, duration_s):
         simulator.Initialize()
-        system = goal_filter_system(tracking.diagram)
+        system = tracking.diagram.GetSubsystemByName("goal_filter")  # the shared stage
         context = system.GetMyContextFromRoot(simulator.get_context())
         for k in range(1, int(round(duration_s / TICK_S)) + 1):
             simulator.AdvanceTo(k * TICK_S)
