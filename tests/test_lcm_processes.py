@@ -160,26 +160,33 @@ def test_lockstep_equals_the_in_process_trial_with_a_moving_obstacle(tmp_path):
 def test_a_planner_runs_over_lcm_and_equals_the_in_process_trial_until_it_moves(tmp_path):
     """``global-plan`` (a planned min-jerk trajectory, not the integral of a held velocity)
     over LCM in lockstep (1 s, kinematic plant): every tick answered, the run to the bit the
-    in-process one while the planner holds the arm and at its first command; then the
-    driver integrates each tick's velocity where the plan's setpoint curves within the
-    tick, and the error stays within 2 mm of the in-process one (1.17 mm measured;
-    ``docs/hardware.md``, Left out)."""
+    in-process one while the planner holds the arm, and its first command equal to
+    round-off; then the driver integrates each tick's velocity where the plan's setpoint
+    curves within the tick, and the error stays within 2 mm of the in-process one (1.17 mm
+    measured; ``docs/hardware.md``, Left out).
+
+    Round-off, not the bit, for the first command: one CI run (2026-12-24, the machine
+    loaded) found it 8e-15 rad/s from the in-process one, the states before it equal to the
+    bit; 23 runs here, 15 of them three at a time beside a sweep, did not repeat it, and
+    the cause is not found (the plan is SNOPT's IK, the only solver on this path)."""
     out, reference = _lockstep_run(tmp_path, _scenario(tmp_path, 1.0), plant="kinematic",
                                    seed=3, method="global-plan")
+    boundary = json.loads((out / "lcm.json").read_text())
+    assert boundary["commands"]["ACCEPTED"] == 100 and boundary["lockstep_timeouts"] == 0
     log = np.load(out / "log.npz")
     t, v = reference.series["t"], reference.series["commanded_velocity"]
     moving = np.flatnonzero(np.any(v != 0.0, axis=1))
     assert len(moving) and 0.05 < t[moving[0]] < 0.5  # the plan's charged time, then motion
     # The log's command at t_k is tick t_{k-1}'s: the arm moves from the tick before.
     first = moving[0]
-    for name, end in (("robot_state", first), ("X_WE", first), ("commanded_velocity", first + 1)):
+    for name, end in (("robot_state", first), ("X_WE", first), ("commanded_velocity", first)):
         np.testing.assert_array_equal(log[name][:end], reference.series[name][:end],
                                       err_msg=name)
+    assert np.any(log["commanded_velocity"][first] != 0.0)
+    np.testing.assert_allclose(log["commanded_velocity"][first], v[first], rtol=0, atol=1e-12)
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["success"] == reference.metrics.success
     assert abs(metrics["position_error_mm"] - reference.metrics.position_error_mm) <= 2.0
-    boundary = json.loads((out / "lcm.json").read_text())
-    assert boundary["commands"]["ACCEPTED"] == 100 and boundary["lockstep_timeouts"] == 0
 
 
 def _send(lcm, command_utime, v, *, nq=7):

@@ -13,6 +13,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -405,3 +406,26 @@ def test_a_dead_worker_loses_the_trials_running_and_the_pool_goes_on():
     assert [d.record for d in done] == [None] * 5
     assert [d.lost for d in done].count("two pools in a row broke before finishing a "
                                         "trial") == 1
+
+
+def _manager_threads():
+    """The live threads of ``concurrent.futures``' process pools (their manager threads)."""
+    import concurrent.futures.process
+
+    return [thread for thread in threading.enumerate()
+            if isinstance(thread, concurrent.futures.process._ExecutorManagerThread)]
+
+
+def test_an_interrupted_pool_is_wound_up_before_the_interrupt_goes_on():
+    """Ctrl-C in the sweep: the pool's manager thread has ended when the KeyboardInterrupt
+    leaves the executor. Left running, it closes its wake-up pipe while the interpreter's exit
+    writes to it (``concurrent.futures.process._python_exit``), a traceback after exit 130."""
+    assert not _manager_threads()
+    runs = LocalExecutor(workers=1).run([0.0, 60.0, 60.0], function=time.sleep)
+    first = next(runs)
+    assert first.task == 0.0 and first.record is None and not first.lost
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        runs.throw(KeyboardInterrupt())
+    assert not _manager_threads()
+    assert time.monotonic() - started < 30  # the 60 s sleep stopped, not waited for

@@ -143,10 +143,13 @@ class LocalExecutor:
             except BaseException:
                 # Ctrl-C: drop the queued trials and stop the running ones (their workers
                 # ignore SIGINT) rather than wait for them; what finished is stored already.
-                pool.shutdown(wait=False, cancel_futures=True)
+                # Then wait for the pool's manager thread, which the dead workers end: left
+                # running, it closes its wake-up pipe while the interpreter's exit writes to
+                # it (a traceback after the exit code).
                 processes = getattr(pool, "_processes", None) or {}
                 for process in list(processes.values()):
                     process.terminate()
+                pool.shutdown(wait=True, cancel_futures=True)
                 raise
         return finished
 
