@@ -42,7 +42,7 @@ from dct_drake.sweep import breaking
 from dct_drake.sweep.breaking import Axis
 from dct_drake.sweep.split import DEFAULT_SPLIT, add_split_argument, trial_seed
 from dct_drake.sweep.store import (
-    OutputBusy, StoreError, locked_out_dir, save_figure, write_table)
+    OutputBusy, StoreError, locked_out_dir, save_figure, write_atomically, write_table)
 from dct_drake.sweep.tasks import TrialTask, run_trial_task
 from dct_drake.sweep.variants import (  # noqa: F401 (the transforms' former home)
     CARTESIAN_SPEED_LIMIT_M_S, VariantError, apply_fault, drop_neutral, self_motion_start)
@@ -376,9 +376,9 @@ def run_to_break(scenario_path, methods, axes, *, attempts=MIN_BREAK_ATTEMPTS, s
                  out_dir=DEFAULT_OUT, executor=None, workers=None):
     """Searches the breaking point of every method on every axis of ``axes`` (names of
     ``BREAK_AXES``), ``attempts`` trials per level (seeds ``trial_seed(seed, split, a)``, the
-    same for every method and level), and writes ``breaking_points.csv``,
-    ``breaking_levels.csv`` and ``breaking_points.png`` to ``out_dir``; returns a
-    BreakSummary.
+    same for every method and level), and writes ``breaking_points.csv`` (and its table,
+    ``breaking_points.md``), ``breaking_levels.csv`` and ``breaking_points.png`` to
+    ``out_dir``; returns a BreakSummary.
 
     The searches run in lockstep: each round gathers the next level of every unfinished
     search and runs those trials in one ``run_tasks`` batch (stored under ``OUT/trials``;
@@ -431,6 +431,8 @@ def run_to_break(scenario_path, methods, axes, *, attempts=MIN_BREAK_ATTEMPTS, s
     summary.rows, summary.distinct = list(rows.values()), len(keys)
     write_table(out_dir / "breaking_points.csv", breaking_point_rows(summary, methods, axes))
     write_table(out_dir / "breaking_levels.csv", breaking_level_rows(summary))
+    write_atomically(out_dir / "breaking_points.md", lambda tmp: Path(tmp).write_text(
+        breaking_points_markdown(breaking_point_rows(summary, methods, axes))))
     write_breaking_figure(out_dir / "breaking_points.png", summary, methods, axes)
     return summary
 
@@ -479,6 +481,36 @@ def breaking_point_rows(summary, methods, axes):
                        trials=sum(t.trials for t in point.tested))
             rows.append(row)
     return rows
+
+
+def breaking_points_markdown(rows):
+    """``breaking_points.csv``'s rows (dicts; the CSV's strings or the numbers) as a Markdown
+    table: a row per axis, a column per method (in the rows' order). A cell is the breaking
+    level (the lowest tested with success below 90 %) and, in parentheses, the last level
+    that passed; "> max" when the maximum passed; "0 (first)" when the first level tested
+    already failed."""
+    def number(value):
+        return None if value in (None, "") else float(value)
+
+    def cell(row):
+        if str(row.get("result", "")).startswith("incomplete"):
+            return "incomplete"
+        breaking, passing = number(row.get("breaking_level")), number(row.get("passing_level"))
+        if breaking is None:
+            return f"> {number(row['maximum']):g}"
+        return f"{breaking:g} ({'first' if passing is None else f'{passing:g}'})"
+
+    methods = list(dict.fromkeys(row["method"] for row in rows))
+    axes = list(dict.fromkeys(row["axis"] for row in rows))
+    by_cell = {(row["method"], row["axis"]): row for row in rows}
+    lines = ["| axis | " + " | ".join(f"`{m}`" for m in methods) + " |",
+             "|---|" + "---:|" * len(methods)]
+    for axis in axes:
+        unit = next(row.get("unit", "") for row in rows if row["axis"] == axis)
+        name = f"{axis} ({unit})" if unit else axis
+        lines.append(f"| {name} | " + " | ".join(
+            cell(by_cell[(m, axis)]) if (m, axis) in by_cell else "" for m in methods) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def breaking_level_rows(summary):

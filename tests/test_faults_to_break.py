@@ -159,6 +159,25 @@ def test_the_lockstep_search_brackets_each_methods_threshold(tmp_path, monkeypat
     assert [r["level"] for r in levels if r["method"] == "pbvs"] == [
         "0.03", "0.05", "0.1", "0.2", "0.4", "0.3", "0.25", "0.275"]
     assert (tmp_path / "breaking_points.png").stat().st_size > 5_000
+    # The table: a row per axis, a column per method; the breaking level, then the last pass.
+    assert (tmp_path / "breaking_points.md").read_text() == (
+        "| axis | `pbvs` | `dct` |\n"
+        "|---|---:|---:|\n"
+        "| latency_s (s) | 0.3 (0.275) | > 0.5 |\n")
+
+
+def test_the_results_command_makes_the_same_table_from_the_csv(tmp_path, monkeypatch,
+                                                                  capsys):
+    _search(tmp_path, monkeypatch, FakeEngine({"pbvs": 0.3, "dct": 1.0}))
+    table = tmp_path / "table.md"
+    assert main(["results", "breaking", str(tmp_path / "breaking_points.csv"),
+                 "--out", str(table)]) == 0
+    assert capsys.readouterr().out == table.read_text() == (
+        tmp_path / "breaking_points.md").read_text()
+    levels = tmp_path / "breaking_levels.csv"  # another table: refused, its columns named
+    assert main(["results", "breaking", str(levels)]) == 2
+    err = capsys.readouterr().err
+    assert f"{levels}: no column(s) breaking_level, maximum, passing_level" in err
 
 
 def test_an_interrupted_search_resumes_to_the_same_result(tmp_path, monkeypatch):
@@ -213,6 +232,7 @@ def test_to_break_command_breaks_at_the_shared_zero_level(tmp_path, capsys):
             "0", "10", "0.0")
         assert (row["breaking_sr_low"], row["breaking_sr_high"]) == ("0.0", "0.2775")
         assert row["passing_level"] == "" and (row["levels_tested"], row["trials"]) == ("1", "10")
+    assert "| dropout_rate | 0 (first) |" in (tmp_path / "breaking_points.md").read_text()
     first = tmp_path / "breaking_points.csv"
     before = first.read_text()
     assert main(argv) == 0  # Resumed from the store: nothing runs again.

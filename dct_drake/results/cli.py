@@ -76,6 +76,26 @@ def _scorecard(args):
     return scorecard_main(args)
 
 
+def _breaking(args):
+    import csv
+
+    from dct_drake.faults import breaking_points_markdown
+
+    _existing("BREAKING_POINTS", args.breaking_points)
+    with open(args.breaking_points, newline="") as f:
+        rows = list(csv.DictReader(f))
+    missing = {"method", "axis", "maximum", "breaking_level", "passing_level"} - set(
+        rows[0] if rows else ())
+    if missing:
+        raise InputError(f"results breaking: {args.breaking_points}: no column(s) "
+                         f"{', '.join(sorted(missing))} (not a breaking_points.csv)")
+    table = breaking_points_markdown(rows)
+    print(table, end="")
+    if args.out is not None:
+        args.out.write_text(table)
+    return 0
+
+
 def _report(args):
     from dct_drake.results.report import report_main
 
@@ -153,6 +173,12 @@ def add_results_commands(commands):
     tables = tools.add_parser("tables", help="the bench tables of a results.csv")
     add_tables_arguments(tables)
     tables.set_defaults(func=_tables)
+
+    breaking = tools.add_parser(
+        "breaking", help="the breaking points of faults --to-break as a Markdown table")
+    breaking.add_argument("breaking_points", type=Path, help="its breaking_points.csv")
+    breaking.add_argument("--out", type=Path, default=None, help="also write the table here")
+    breaking.set_defaults(func=_breaking)
 
     report = tools.add_parser(
         "report", help="the documentation's results pages from the experiment records")
