@@ -212,6 +212,10 @@ class GoalFilterConfig:
     frames in a row (``GoalFilter``): a heavy-tailed frame pulls the agile model away for a
     frame or two, a motion keeps it away. 1: on every disagreeing frame (method
     ``dct-restart-each-frame``)."""
+    min_steady_frames: int = 30
+    """Frames (30 Hz) the at-rest model must have taken since its last restart before its
+    estimate is the filter's output again (``GoalFilter``); until then the agile model's
+    is."""
 
 
 @dc.dataclass(kw_only=True)
@@ -1162,6 +1166,9 @@ SCENARIO_RANGES = [
     Bound("goal_filter.disagreement_frames", 1, 300, integer=True,
           why="frames in a row of the goal filter's two models disagreeing; 300 is 10 s "
               "at 30 Hz"),
+    Bound("goal_filter.min_steady_frames", 1, 300, integer=True,
+          why="frames the goal filter's at-rest model takes before it gives the estimate; "
+              "300 is 10 s at 30 Hz"),
     Rule("perception", _check_frames_arrive,
          "camera mode: latency_s < duration_s and at least 1 expected frame "
          "((1 - noise.dropout_rate) frame_rate_hz (duration_s - latency_s) >= 1)",

@@ -343,3 +343,18 @@ def test_with_profile_overrides_the_perception_profile():
     assert with_profile(scenario, None) is scenario
     with pytest.raises(ScenarioError, match="profile"):
         with_profile(scenario, "sonar")
+
+
+def test_the_goal_filter_section_reaches_the_filter_and_its_counts_are_checked(tmp_path):
+    from dct_drake.systems.goal_estimation import goal_filter_factory
+
+    path = _copy_scenarios(tmp_path) / "mixed_disturbance.yaml"
+    made = goal_filter_factory(load_scenario(path).goal_filter)()
+    assert (made.disagreement_frames, made.min_steady_frames) == (5, 30)
+    s = load_scenario(path, overrides=override_yaml(["goal_filter.min_steady_frames=12",
+                                                     "goal_filter.disagreement_frames=8"]))
+    made = goal_filter_factory(s.goal_filter)()
+    assert (made.disagreement_frames, made.min_steady_frames) == (8, 12)
+    for bad in ("0", "2.5", "301"):
+        with pytest.raises(ScenarioError, match="goal_filter.min_steady_frames"):
+            load_scenario(path, overrides=f"goal_filter: {{min_steady_frames: {bad}}}")

@@ -192,7 +192,8 @@ def goal_filter_factory(config):
     return functools.partial(
         GoalFilter, correlated_noise=config.correlated_noise,
         maneuver_agreement=config.maneuver_agreement,
-        disagreement_frames=config.disagreement_frames)
+        disagreement_frames=config.disagreement_frames,
+        min_steady_frames=config.min_steady_frames)
 
 
 @dataclass(frozen=True, kw_only=True)
