@@ -15,7 +15,6 @@ attempts=${ATTEMPTS:-10}
 raw_attempts=${RAW_ATTEMPTS:-$attempts}
 methods=dct,dct-paper,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 raw_methods=dct,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
-tables=()
 for profile in ${PROFILES:-learned_keypoints marker}; do
   out=${OUT_ROOT:-out}/table1_test_$profile
   dest=$here/$profile
@@ -35,7 +34,13 @@ for profile in ${PROFILES:-learned_keypoints marker}; do
     > "$dest/settling_bounds.txt"
   dct-drake results credit "$dest/results.csv" "$dest/results_raw.csv" \
     --methods "$raw_methods" --out "$dest/credit.md"
-  tables+=(--table "$profile=$dest/results.csv")
+done
+# The scorecard reads both profiles' tables here, whichever of them this run made.
+tables=()
+for profile in learned_keypoints marker; do
+  if [ -f "$here/$profile/results.csv" ]; then
+    tables+=(--table "$profile=$here/$profile/results.csv")
+  fi
 done
 dct-drake results scorecard "${tables[@]}" \
   --obstacles heldout=experiments/obstacle-heldout-test/results.csv --out "$here/scorecard.md"
