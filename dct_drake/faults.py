@@ -363,7 +363,10 @@ class BreakSummary:
     """``{(method, axis): BreakingPoint}`` of every search that finished, in search order."""
     incomplete: dict
     """``{(method, axis): why}`` of the searches stopped by trials that were not run (a broken
-    worker): a re-run resumes them."""
+    worker, or ``stored_only``): a re-run resumes them."""
+    partial: dict = dc.field(default_factory=dict)
+    """``{(method, axis): breaking.SearchState}`` of the incomplete searches: the levels
+    tested so far, the highest passing and the lowest failing one."""
     rows: list
     """The faults.csv-like row of every trial the searches read (``fault_row``)."""
     distinct: int = 0
@@ -373,7 +376,7 @@ class BreakSummary:
 
 def run_to_break(scenario_path, methods, axes, *, attempts=MIN_BREAK_ATTEMPTS, seed=0,
                  duration_s=None, plant=None, estimator=None, split=DEFAULT_SPLIT,
-                 out_dir=DEFAULT_OUT, executor=None, workers=None):
+                 out_dir=DEFAULT_OUT, executor=None, workers=None, stored_only=False):
     """Searches the breaking point of every method on every axis of ``axes`` (names of
     ``BREAK_AXES``), ``attempts`` trials per level (seeds ``trial_seed(seed, split, a)``, the
     same for every method and level), and writes ``breaking_points.csv`` (and its table,
@@ -384,7 +387,9 @@ def run_to_break(scenario_path, methods, axes, *, attempts=MIN_BREAK_ATTEMPTS, s
     search and runs those trials in one ``run_tasks`` batch (stored under ``OUT/trials``;
     equal trials, e.g. the shared zero level, run once). The decisions depend on the stored
     outcomes only, so a re-run after an interruption replays the rounds from the store and
-    goes on where it stopped. A trial that raised counts as a failure."""
+    goes on where it stopped. A trial that raised counts as a failure. ``stored_only``: run
+    nothing, replay the store and report how far each search got (an unfinished search is
+    incomplete, with its bracket so far)."""
     out_dir = Path(out_dir)
     cells = [(method, axis) for method in methods for axis in axes]
     outcomes = {cell: {} for cell in cells}
@@ -409,7 +414,7 @@ def run_to_break(scenario_path, methods, axes, *, attempts=MIN_BREAK_ATTEMPTS, s
             trials = {cell: batch[k * attempts:(k + 1) * attempts]
                       for k, cell in enumerate(tasks)}
             run = run_tasks(batch, out_dir=out_dir, executor=executor, workers=workers,
-                            name="faults --to-break", lock=False)
+                            name="faults --to-break", lock=False, stored_only=stored_only)
             summary.ran += run.ran
             for cell, level in wanted.items():
                 lost = [run.lost.get(t.key, "not run") for t in trials[cell]
@@ -428,6 +433,8 @@ def run_to_break(scenario_path, methods, axes, *, attempts=MIN_BREAK_ATTEMPTS, s
                     rows[(task.method, task.axis, task.level, task.seed)] = row
     summary.points = {cell: breaking.breaking_point(BREAK_AXES[cell[1]], outcomes[cell])
                       for cell in cells if cell not in incomplete}
+    summary.partial = {cell: breaking.search_state(BREAK_AXES[cell[1]], outcomes[cell])
+                       for cell in incomplete}
     summary.rows, summary.distinct = list(rows.values()), len(keys)
     write_table(out_dir / "breaking_points.csv", breaking_point_rows(summary, methods, axes))
     write_table(out_dir / "breaking_levels.csv", breaking_level_rows(summary))
@@ -471,7 +478,13 @@ def breaking_point_rows(summary, methods, axes):
                    "maximum": BREAK_AXES[axis].maximum}
             point = summary.points.get(cell)
             if point is None:
+                state = summary.partial.get(cell)
                 row.update(result=f"incomplete: {summary.incomplete[cell]}", broken=None)
+                if state is not None:
+                    row.update(_level_columns("breaking", state.failing))
+                    row.update(_level_columns("passing", state.passing))
+                    row.update(levels_tested=len(state.tested),
+                               trials=sum(t.trials for t in state.tested))
                 rows.append(row)
                 continue
             row.update(result=breaking_result(point), broken=point.broken)
@@ -488,14 +501,17 @@ def breaking_points_markdown(rows):
     table: a row per axis, a column per method (in the rows' order). A cell is the breaking
     level (the lowest tested with success below 90 %) and, in parentheses, the last level
     that passed; "> max" when the maximum passed; "0 (first)" when the first level tested
-    already failed."""
+    already failed; for a search not finished, "incomplete" and what it found so far
+    ("passes 0.1", "passes 0.1, fails 0.4")."""
     def number(value):
         return None if value in (None, "") else float(value)
 
     def cell(row):
-        if str(row.get("result", "")).startswith("incomplete"):
-            return "incomplete"
         breaking, passing = number(row.get("breaking_level")), number(row.get("passing_level"))
+        if str(row.get("result", "")).startswith("incomplete"):
+            found = ([] if passing is None else [f"passes {passing:g}"]) + (
+                [] if breaking is None else [f"fails {breaking:g}"])
+            return "incomplete" + (f": {', '.join(found)}" if found else "")
         if breaking is None:
             return f"> {number(row['maximum']):g}"
         return f"{breaking:g} ({'first' if passing is None else f'{passing:g}'})"
@@ -515,20 +531,25 @@ def breaking_points_markdown(rows):
 
 def breaking_level_rows(summary):
     """The rows of ``breaking_levels.csv``: every level each search tested, in test order,
-    with its successes, trials, success rate, Wilson interval and whether it passed."""
+    with its successes, trials, success rate, Wilson interval, whether it passed and whether
+    its search finished."""
+    searches = [(cell, point.tested, True) for cell, point in summary.points.items()] + [
+        (cell, state.tested, False) for cell, state in summary.partial.items()]
     return [
         {"method": method, "axis": axis, "order": k, "level": t.level,
          "successes": t.successes, "trials": t.trials, "sr": round(t.rate, 4),
-         "sr_low": round(t.low, 4), "sr_high": round(t.high, 4), "passed": t.passed}
-        for (method, axis), point in summary.points.items()
-        for k, t in enumerate(point.tested)
+         "sr_low": round(t.low, 4), "sr_high": round(t.high, 4), "passed": t.passed,
+         "search_finished": finished}
+        for (method, axis), tested, finished in searches
+        for k, t in enumerate(tested)
     ]
 
 
 def write_breaking_figure(path, summary, methods, axes):
     """The breaking level of each method on each axis, as a fraction of the axis's maximum:
     a dot at the breaking level with a line from the last passing one, a triangle at 1 for
-    "not broken up to the maximum"."""
+    "not broken up to the maximum"; for an unfinished search, an open circle at its highest
+    passing level so far (a dotted line to its lowest failing one)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -544,9 +565,18 @@ def write_breaking_figure(path, summary, methods, axes):
         color = colors[j % len(colors)]
         for i, axis in enumerate(axes):
             point = summary.points.get((method, axis))
+            y = i + offsets[j]
+            state = summary.partial.get((method, axis))
+            if point is None and state is not None and state.passing is not None:
+                maximum = BREAK_AXES[axis].maximum
+                x = state.passing.level / maximum
+                if state.failing is not None:
+                    ax.plot([x, state.failing.level / maximum], [y, y], color=color, lw=1.0,
+                            linestyle=":")
+                ax.plot([x], [y], marker="o", markerfacecolor="none", color=color,
+                        markersize=6, linestyle="none")
             if point is None:
                 continue
-            y = i + offsets[j]
             if not point.broken:
                 ax.plot([1.0], [y], marker=">", color=color, markersize=7, linestyle="none")
                 continue
@@ -557,6 +587,9 @@ def write_breaking_figure(path, summary, methods, axes):
         ax.plot([], [], marker="s", color=color, linestyle="none", label=method)
     ax.plot([], [], marker="o", color="gray", linestyle="-", label="breaks (from last pass)")
     ax.plot([], [], marker=">", color="gray", linestyle="none", label="not broken up to max")
+    if summary.partial:
+        ax.plot([], [], marker="o", markerfacecolor="none", color="gray", linestyle=":",
+                label="unfinished: passes so far")
     ax.set_yticks(range(len(axes)), [
         f"{axis}\n(max {BREAK_AXES[axis].maximum:g} {BREAK_AXES[axis].unit})".replace(" )", ")")
         for axis in axes], fontsize="small")
@@ -600,6 +633,11 @@ def add_faults_arguments(parser):
         "--axes", default=None,
         help="comma-separated fault axes (default: every axis of the matrix, or with "
              f"--to-break: {', '.join(BREAK_AXES)})")
+    parser.add_argument(
+        "--stored-only", action="store_true",
+        help="with --to-break: run no trial; replay the searches over what --out holds and "
+             "write their tables so far (an unfinished search is 'incomplete', with the "
+             "levels it passed and failed)")
     add_split_argument(parser)
     parser.add_argument(
         "--duration", type=float, default=DEFAULT_DURATION_S,
@@ -675,6 +713,8 @@ def faults_main(args):
                              f"{MIN_BREAK_ATTEMPTS} (with fewer one failure is below 90 %)")
         if to_break and args.quick:
             fail("quick", "not with --to-break (choose the axes with --axes)")
+        if getattr(args, "stored_only", False) and not to_break:
+            fail("stored-only", "only with --to-break (the matrix's tables come with its run)")
         known = BREAK_AXES if to_break else QUICK_AXES if args.quick else FAULT_AXES
         axes = list(known) if getattr(args, "axes", None) is None else parse_axes(
             args.axes, known)
@@ -695,7 +735,7 @@ def faults_main(args):
                     scenario, methods, axes, attempts=args.attempts,
                     duration_s=args.duration, plant=args.plant or "kinematic",
                     estimator=args.estimator, split=split, out_dir=args.out,
-                    executor=executor)
+                    executor=executor, stored_only=getattr(args, "stored_only", False))
             else:
                 tasks = make_tasks(scenario, methods, {axis: known[axis] for axis in axes},
                                    attempts=args.attempts, duration_s=args.duration,
@@ -740,7 +780,12 @@ def _report_to_break(summary, methods, axes, *, wall, out_dir, split):
         print(f"  {method} {axis}: {breaking_result(point)} [SR {shown.successes}/"
               f"{shown.trials}, 95 % CI {100 * shown.low:.0f}-{100 * shown.high:.0f} %]")
     for (method, axis), why in summary.incomplete.items():
-        print(f"  {method} {axis}: incomplete: {why}")
+        state = summary.partial.get((method, axis))
+        found = "" if state is None else "".join(
+            f"; {word} {outcome.level:g} ({outcome.successes}/{outcome.trials})"
+            for word, outcome in (("passes", state.passing), ("fails", state.failing))
+            if outcome is not None)
+        print(f"  {method} {axis}: incomplete: {why}{found}")
     print(f"wrote {out_dir / 'breaking_points.csv'}, {out_dir / 'breaking_levels.csv'} and "
           f"{out_dir / 'breaking_points.png'} ({split} split)")
     clean = totals.nan == 0 and totals.cap_violations == 0 and totals.errors == 0

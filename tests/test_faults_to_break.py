@@ -90,22 +90,24 @@ class FakeEngine:
         self.thresholds, self.interrupt_at_round = thresholds, interrupt_at_round
         self.stored, self.simulated, self.rounds = {}, [], 0
 
-    def __call__(self, trials, *, out_dir, executor, workers, name, lock):
+    def __call__(self, trials, *, out_dir, executor, workers, name, lock, stored_only=False):
         assert lock is False  # run_to_break holds the folder's lock over every round.
         self.rounds += 1
         if self.rounds == self.interrupt_at_round:
             raise KeyboardInterrupt
-        ran = 0
+        ran, lost = 0, {}
         for trial in trials:
-            if trial.key not in self.stored:
+            if trial.key not in self.stored and stored_only:
+                lost[trial.key] = "not in the store"
+            elif trial.key not in self.stored:
                 level, threshold = _level(trial.variant), self.thresholds[trial.method]
                 success = level < (0.8 * threshold if trial.seed == 9 else threshold)
                 self.stored[trial.key] = _record(trial, success)
                 self.simulated.append((trial.method, level, trial.seed))
                 ran += 1
-        keys = {trial.key for trial in trials}
-        return SweepRun(records={k: self.stored[k] for k in keys}, lost={}, total=len(keys),
-                        ran=ran, skipped=len(keys) - ran)
+        keys = {trial.key for trial in trials} - set(lost)
+        return SweepRun(records={k: self.stored[k] for k in keys}, lost=lost,
+                        total=len(keys) + len(lost), ran=ran, skipped=len(keys) - ran)
 
 
 def _record(trial, success):
@@ -119,10 +121,10 @@ def _record(trial, success):
             "safety": safety}
 
 
-def _search(tmp_path, monkeypatch, engine):
+def _search(tmp_path, monkeypatch, engine, **kwargs):
     monkeypatch.setattr(faults, "run_tasks", engine)
     return faults.run_to_break(BASE, ["pbvs", "dct"], ["latency_s"], attempts=10,
-                               plant="kinematic", out_dir=tmp_path)
+                               plant="kinematic", out_dir=tmp_path, **kwargs)
 
 
 def _csv(path):
@@ -192,6 +194,45 @@ def test_an_interrupted_search_resumes_to_the_same_result(tmp_path, monkeypatch)
     assert len(engine.simulated) == whole.distinct  # nothing run twice
     assert _csv(tmp_path / "cut" / "breaking_points.csv") == _csv(
         tmp_path / "whole" / "breaking_points.csv")
+
+
+def test_a_paused_search_reports_how_far_each_method_got(tmp_path, monkeypatch):
+    """Stopped after 5 rounds, replayed with ``stored_only``: pbvs has passed 0.2, failed 0.4
+    and bisects next, dct has passed 0.4 and needs 0.5; nothing runs, both are incomplete
+    with their brackets so far, and a resume finishes them as an unbroken search does."""
+    engine = FakeEngine({"pbvs": 0.3, "dct": 1.0}, interrupt_at_round=6)
+    with pytest.raises(KeyboardInterrupt):
+        _search(tmp_path, monkeypatch, engine)
+    engine.rounds, engine.interrupt_at_round, simulated = 0, None, len(engine.simulated)
+    paused = _search(tmp_path, monkeypatch, engine, stored_only=True)
+    assert len(engine.simulated) == simulated == 5 * 20 and not paused.points
+    assert set(paused.incomplete) == {("pbvs", "latency_s"), ("dct", "latency_s")}
+    pbvs, dct = paused.partial[("pbvs", "latency_s")], paused.partial[("dct", "latency_s")]
+    assert (pbvs.passing.level, pbvs.failing.level, pbvs.next_level) == (0.2, 0.4, 0.3)
+    assert (dct.passing.level, dct.failing, dct.next_level) == (0.4, None, 0.5)
+    rows = {row["method"]: row for row in _csv(tmp_path / "breaking_points.csv")}
+    assert rows["pbvs"]["result"].startswith("incomplete: 10 trial(s) at level 0.3 not run")
+    assert (rows["pbvs"]["passing_level"], rows["pbvs"]["breaking_level"]) == ("0.2", "0.4")
+    assert (rows["pbvs"]["levels_tested"], rows["pbvs"]["trials"]) == ("5", "50")
+    assert (rows["dct"]["passing_level"], rows["dct"]["breaking_level"]) == ("0.4", "")
+    assert (tmp_path / "breaking_points.md").read_text().splitlines()[-1] == (
+        "| latency_s (s) | incomplete: passes 0.2, fails 0.4 | incomplete: passes 0.4 |")
+    levels = _csv(tmp_path / "breaking_levels.csv")
+    assert len(levels) == 10 and {r["search_finished"] for r in levels} == {"False"}
+    finished = _search(tmp_path, monkeypatch, engine)
+    assert not finished.incomplete and finished.points[("pbvs", "latency_s")].breaking.level == 0.3
+    assert len(engine.simulated) == 10 * (8 + 6)
+
+
+def test_stored_only_runs_nothing_and_is_for_the_search_alone(tmp_path, capsys):
+    argv = ["faults", "--to-break", "--methods", "pbvs", "--axes", "target_step_m",
+            "--duration", "0.3", "--workers", "0", "--stored-only", "--out", str(tmp_path)]
+    assert main(argv) == 1  # Incomplete: nothing stored yet.
+    out, err = capsys.readouterr()
+    assert "pbvs target_step_m: incomplete: 10 trial(s) at level 0.0 not run" in out
+    assert "10 trial(s) not in" in err and not list(tmp_path.glob("trials/*/*/*.json"))
+    assert main(["faults", "--stored-only", "--out", str(tmp_path)]) == 2
+    assert "--stored-only: only with --to-break" in capsys.readouterr().err
 
 
 # --- The command. ---------------------------------------------------------------------------

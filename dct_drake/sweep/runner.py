@@ -84,7 +84,8 @@ class SweepRun:
     aside."""
 
 
-def run_tasks(tasks, *, out_dir, executor=None, workers=None, name="bench", lock=True):
+def run_tasks(tasks, *, out_dir, executor=None, workers=None, name="bench", lock=True,
+              stored_only=False):
     """Runs the ``tasks`` not yet stored in ``out_dir`` on ``executor`` (entered here, only
     when a trial is pending; default ``LocalExecutor(workers=workers)``), storing each record
     as it finishes; returns a SweepRun. Tasks with the same key are one trial, run once.
@@ -94,15 +95,23 @@ def run_tasks(tasks, *, out_dir, executor=None, workers=None, name="bench", lock
     or a record of another version of its scenario, is set aside (``store.set_aside``), said on
     stderr, and its trial runs again. A failed write (a full disk) raises ``StoreError``; the
     records stored before it stay valid. ``lock=False``: the caller holds the lock already
-    (a search that runs several rounds of trials on one folder)."""
+    (a search that runs several rounds of trials on one folder). ``stored_only``: run
+    nothing; the tasks not stored come back lost, "not in the store" (a report of what a
+    paused or unfinished sweep has found so far)."""
     out_dir = Path(out_dir)
+    run = dict(out_dir=out_dir, executor=executor, workers=workers, name=name,
+               stored_only=stored_only)
     if not lock:
-        return _run_tasks(tasks, out_dir=out_dir, executor=executor, workers=workers, name=name)
+        return _run_tasks(tasks, **run)
     with locked_out_dir(out_dir):
-        return _run_tasks(tasks, out_dir=out_dir, executor=executor, workers=workers, name=name)
+        return _run_tasks(tasks, **run)
 
 
-def _run_tasks(tasks, *, out_dir, executor, workers, name):
+NOT_STORED = "not in the store (--stored-only)"
+"""Why a task of a ``stored_only`` run was not run."""
+
+
+def _run_tasks(tasks, *, out_dir, executor, workers, name, stored_only):
     from tqdm import tqdm
 
     unique = {}
@@ -117,7 +126,11 @@ def _run_tasks(tasks, *, out_dir, executor, workers, name):
         print(f"resuming: {skipped} of {len(unique)} trials already in {out_dir}",
               file=sys.stderr)
     pending = [task for task in unique if task.key not in records]
-    if pending:
+    if pending and stored_only:
+        print(f"{name}: {len(pending)} trial(s) not in {out_dir}, not run (--stored-only)",
+              file=sys.stderr)
+        lost = dict.fromkeys((task.key for task in pending), NOT_STORED)
+    elif pending:
         if executor is None:
             executor = LocalExecutor(workers=workers)
         print(f"{name}: {len(pending)} trial(s) to run on {executor.description}",
