@@ -232,8 +232,9 @@ class ControlDiagram:
     """The ``ObstacleReceiver`` (None without moving obstacles)."""
 
 
-CONTROL_INPUTS = ("X_WGoal", "V_WGoal", "X_WE", "robot_state", "keypoints_W", "velocity_scale",
-                  "obstacle_distance", "moving_obstacle_poses", "obstacle_report")
+CONTROL_INPUTS = ("X_WGoal", "V_WGoal", "sigma_WGoal", "X_WE", "robot_state", "keypoints_W",
+                  "velocity_scale", "obstacle_distance", "moving_obstacle_poses",
+                  "obstacle_report")
 """The controller inputs the LCM boundary carries, those of ``station.CONTROLLER_INPUTS``
 (the obstacle ones only with moving obstacles, as in process)."""
 
@@ -356,6 +357,7 @@ def build_control_diagram(scenario, method, *, lcm, inbox):
     sources = {
         "X_WGoal": estimation.X_WGoal,
         "V_WGoal": estimation.V_WGoal,
+        "sigma_WGoal": estimation.sigma_WGoal,
         "X_WE": gripper.GetOutputPort("X_WF"),
         "robot_state": status.GetOutputPort("robot_state"),
         "keypoints_W": estimation.keypoints_W,

@@ -63,6 +63,7 @@ from dct_drake.work_cell import WorkCell, add_work_cell
 CONTROLLER_INPUTS = {
     "X_WGoal": "goal.X_WGoal",
     "V_WGoal": "goal.V_WGoal",
+    "sigma_WGoal": "goal.sigma_WGoal",
     "X_WE": "arm.X_WE",
     "robot_state": "arm.state",
     "keypoints_W": "goal.keypoints_W",

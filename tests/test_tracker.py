@@ -601,6 +601,50 @@ def test_eta_hold_delays_each_speed_up_by_its_ticks_on_a_reach():
     assert falls[0] >= first_free_fall
 
 
+
+def _eta_indices_following(tracker, goals, sigmas=None):
+    """The eta index after each tick, the goal at ``goals[k]`` at tick k, the gripper on the
+    control point (ideal tracking), the goal's position sigma (m) ``sigmas[k]``."""
+    _, _, X_WE, _ = _tracker_parts()
+    context = _tracker_context(tracker, goals[0])
+    indices = []
+    for k, p_goal in enumerate(goals):
+        tracker.GetInputPort("X_WGoal").FixValue(context, RigidTransform(X_WE.rotation(), p_goal))
+        if sigmas is not None:
+            tracker.GetInputPort("sigma_WGoal").FixValue(context, np.r_[np.zeros(3), [sigmas[k]] * 3])
+        tracker.GetInputPort("X_WE").FixValue(
+            context, RigidTransform(tracker.GetOutputPort("X_WNext").Eval(context)))
+        _tracker_tick(tracker, context)
+        indices.append(int(np.argmin(np.abs(
+            eta_grid(0.5, 2.0) - tracker.GetOutputPort("control_point").Eval(context)[7]))))
+    return indices
+
+
+def test_an_unsure_goal_estimate_holds_eta_back_and_a_sure_one_changes_nothing():
+    # A goal 4 cm away, then one 21 cm away: eta slows for the far goal's rollout, then
+    # speeds up again (the index falls) on the way.
+    _, _, X_WE, _ = _tracker_parts()
+    goals = ([X_WE.translation() + [0.03, 0.0, -0.03]] * 30
+             + [X_WE.translation() + [0.15, 0.10, -0.15]] * 30)
+    free = _eta_indices_following(_tracker(), goals)
+    fall = next(k for k in range(31, 60) if free[k] < free[k - 1])
+    sure = _eta_indices_following(_tracker(confident_sigma_m=0.003), goals, [0.001] * 60)
+    assert sure == free
+    # Unsure (5 mm) from 5 ticks before that fall to the end: eta is never made faster there.
+    sigmas = [0.001] * (fall - 5) + [0.005] * (65 - fall)
+    unsure = _eta_indices_following(_tracker(confident_sigma_m=0.003), goals, sigmas)
+    assert unsure[:fall - 5] == free[:fall - 5]
+    assert all(unsure[k] >= unsure[k - 1] for k in range(fall - 5, 60)), unsure
+    assert unsure[fall] > free[fall]
+    # The first choice is free even before the first frame (sigma NaN).
+    first = _eta_indices_following(_tracker(confident_sigma_m=0.003), goals[:3],
+                                   [float("nan")] * 3)
+    assert first[:2] == free[:2]
+    assert not _tracker().HasInputPort("sigma_WGoal")  # off: no port to connect
+    with pytest.raises(ValueError, match="confident_sigma_m"):
+        _tracker(confident_sigma_m=-0.001)
+
+
 def test_a_goal_filter_copy_is_independent_and_continues_as_the_original_would():
     # Copy on write (``GoalFilterSystem``): updating a copy leaves the original untouched,
     # and a copy taken mid-run then fed the same frames ends bit for bit where the original

@@ -48,6 +48,7 @@ from dct_drake.systems.dct import (
 )
 from dct_drake.target_motion import box_corners
 from dct_drake.time_scaling import TimeScalingLimits, eta_grid
+from dct_drake.validation import InputError
 
 
 def fit_scenario_primitive(scenario, **overrides):
@@ -150,6 +151,7 @@ def _make_tracker(inputs, *, law="pose"):
             rotation_weight=config.rotation_weight,
             max_lag_m=config.max_lag_m,
             eta_hold_ticks=config.eta_hold_ticks,
+            confident_sigma_m=config.eta_confident_sigma_m,
         ),
     )
     if inputs.estimator == "filtered":
@@ -158,6 +160,12 @@ def _make_tracker(inputs, *, law="pose"):
         # The raw goal; no estimate of its motion either.
         zero = builder.AddNamedSystem("zero_goal_velocity", ConstantVectorSource(np.zeros(6)))
         builder.Connect(zero.get_output_port(), tracker.GetInputPort("V_WGoal"))
+    if tracker.HasInputPort("sigma_WGoal"):
+        if inputs.estimator != "filtered":
+            raise InputError(f"{scenario.name}: dct_tracker.eta_confident_sigma_m needs the "
+                             f"goal estimate's uncertainty, which estimator "
+                             f"{inputs.estimator!r} does not give; set it 0 or use 'filtered'")
+        builder.ExportInput(tracker.GetInputPort("sigma_WGoal"), "sigma_WGoal")
     goal_input = tracker.GetInputPort("X_WGoal")
     # A gain above the control rate would overshoot the control point within a tick.
     gain = min(config.feedback_gain, 1.0 / period) if config.feedforward else None

@@ -240,6 +240,7 @@ class TimeScaledDctTracker(LeafSystem):
         - V_WGoal
         - X_WE
         - robot_state
+        - sigma_WGoal (only with confident_sigma_m > 0)
         output_ports:
         - X_WNext
         - V_WNext
@@ -257,7 +258,9 @@ class TimeScaledDctTracker(LeafSystem):
        distance) eta only grows, one step per tick; with ``eta_hold_ticks`` n > 0 a faster
        eta is taken only once the choice has asked for a faster one n ticks in a row (a
        slower one at once): a choice that flips with the goal estimate's noise does not flip
-       the command's speed;
+       the command's speed; with ``confident_sigma_m`` s > 0 a faster eta is not taken while
+       the goal estimate's position standard deviation (the largest of ``sigma_WGoal``'s
+       last three, m; NaN before the first frame) is above s;
     2. the trajectory at that eta and the rule's point k on it (``select_control_point``,
        ``rotation_weight`` m/rad);
     3. ``V_WNext``: the point's velocity, the path's (one rollout sample per tick) plus what
@@ -269,7 +272,7 @@ class TimeScaledDctTracker(LeafSystem):
 
     def __init__(self, *, primitive, period_s, plant, frame_E, etas, limits,
                  rotation_weight=0.0, max_eta_steps=2, max_lag_m=0.03, eta_hold_ticks=0,
-                 kind="rotation_vector", tol=1e-9):
+                 confident_sigma_m=0.0, kind="rotation_vector", tol=1e-9):
         super().__init__()
         self._primitive = primitive
         self._period = float(period_s)
@@ -283,6 +286,9 @@ class TimeScaledDctTracker(LeafSystem):
         if int(eta_hold_ticks) != eta_hold_ticks or eta_hold_ticks < 0:
             raise ValueError(f"eta_hold_ticks {eta_hold_ticks!r}: must be an integer >= 0")
         self._hold = int(eta_hold_ticks)
+        if not confident_sigma_m >= 0:
+            raise ValueError(f"confident_sigma_m {confident_sigma_m!r}: must be >= 0")
+        self._confident_sigma = float(confident_sigma_m)
         self._kind = kind
         self._tol = tol
         # Rollout time per tick: one sample of the demonstration's step per control period.
@@ -295,6 +301,8 @@ class TimeScaledDctTracker(LeafSystem):
         self._goal_velocity_port = self.DeclareVectorInputPort("V_WGoal", 6)
         self._pose_port = self.DeclareAbstractInputPort("X_WE", Value(RigidTransform()))
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
+        self._sigma_port = (self.DeclareVectorInputPort("sigma_WGoal", 6)
+                            if self._confident_sigma > 0 else None)
         self._start_index = self.DeclareAbstractState(Value(RigidTransform()))
         # [j, coordinates (6), index of eta in the grid]; j = -1 before the first tick.
         self._state_index = self.DeclareDiscreteState(
@@ -381,6 +389,8 @@ class TimeScaledDctTracker(LeafSystem):
         if len(self._etas) > 1 and state[0] >= 0:
             i_chosen, progress = self._choose_eta_index(
                 context, start, goal, goal_rate, state, i_eta, pose_of, paths)
+            if state[0] > 0 and i_chosen < i_eta and not self._goal_confident(context):
+                i_chosen = i_eta
             # The first choice is free.
             i_eta, faster = (self._held(i_eta, i_chosen, faster) if state[0] > 0
                              else (i_chosen, 0))
@@ -394,6 +404,14 @@ class TimeScaledDctTracker(LeafSystem):
         q_rate = progress * V[k] * self._rate + self._sensitivity[eta][k] * goal_rate
         V_next = coordinate_rate_to_twist(pose_of, X[k], q_rate)
         value.set_value((k, X[k].copy(), i_eta, pose_of(X[k]), V_next, faster))
+
+    def _goal_confident(self, context):
+        """False while the goal estimate's position sigma is above ``confident_sigma_m`` (or
+        not yet known); True when the rule is off."""
+        if self._sigma_port is None:
+            return True
+        sigma_p = self._sigma_port.Eval(context)[3:]
+        return bool(np.all(sigma_p <= self._confident_sigma))
 
     def _held(self, i_eta, i_chosen, faster):
         """(eta index taken, faster count) for this tick's choice ``i_chosen`` against the
