@@ -281,6 +281,10 @@ class DctTrackerConfig:
     estimator's ``sigma_WGoal``) is above this, eta is not made faster (a slower one is
     taken at once): the estimate is least sure exactly where it is furthest off, and a
     faster eta there chases its error. 0 (default): off. Needs the filtered estimator."""
+    eta_confident_radius_m: float = 0.0
+    """With ``eta_confident_sigma_m``: hold eta back only while the gripper is within this
+    distance (m) of the goal estimate, where the estimate's error can push it out of the band;
+    0 (default): at any distance."""
     max_lag_m: float = 0.03
     """While the gripper lags its control point by more than this (m; weighted SE(3)
     distance), the time scaling only slows down: the feedback must not cut the corner of a
@@ -1150,6 +1154,8 @@ SCENARIO_RANGES = [
           why="0: a faster eta at once, as the per-tick choice says"),
     Bound("dct_tracker.eta_confident_sigma_m", 0.0, 1.0, "m",
           why="0: eta's choice ignores the goal estimate's uncertainty"),
+    Bound("dct_tracker.eta_confident_radius_m", 0.0, 10.0, "m",
+          why="0: the uncertainty hold at any distance from the goal"),
     Bound("dct_tracker.max_lag_m", 0.0, 1.0, "m", lo_open=True,
           why="lag beyond which the time scaling only slows down"),
     Bound("dct_tracker.rotation_weight", 0.0, 10.0, "m/rad",

@@ -640,9 +640,17 @@ def test_an_unsure_goal_estimate_holds_eta_back_and_a_sure_one_changes_nothing()
     first = _eta_indices_following(_tracker(confident_sigma_m=0.003), goals[:3],
                                    [float("nan")] * 3)
     assert first[:2] == free[:2]
+    # Only within a radius of the goal: at 1 mm the gripper is never that close here, so the
+    # choice is the free one; at 1 m it is always, as without a radius.
+    assert _eta_indices_following(_tracker(confident_sigma_m=0.003, confident_radius_m=0.001),
+                                  goals, sigmas) == free
+    assert _eta_indices_following(_tracker(confident_sigma_m=0.003, confident_radius_m=1.0),
+                                  goals, sigmas) == unsure
     assert not _tracker().HasInputPort("sigma_WGoal")  # off: no port to connect
     with pytest.raises(ValueError, match="confident_sigma_m"):
         _tracker(confident_sigma_m=-0.001)
+    with pytest.raises(ValueError, match="confident_radius_m"):
+        _tracker(confident_sigma_m=0.003, confident_radius_m=-1.0)
 
 
 def test_a_goal_filter_copy_is_independent_and_continues_as_the_original_would():

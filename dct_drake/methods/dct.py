@@ -152,6 +152,7 @@ def _make_tracker(inputs, *, law="pose"):
             max_lag_m=config.max_lag_m,
             eta_hold_ticks=config.eta_hold_ticks,
             confident_sigma_m=config.eta_confident_sigma_m,
+            confident_radius_m=config.eta_confident_radius_m,
         ),
     )
     if inputs.estimator == "filtered":

@@ -260,7 +260,8 @@ class TimeScaledDctTracker(LeafSystem):
        slower one at once): a choice that flips with the goal estimate's noise does not flip
        the command's speed; with ``confident_sigma_m`` s > 0 a faster eta is not taken while
        the goal estimate's position standard deviation (the largest of ``sigma_WGoal``'s
-       last three, m; NaN before the first frame) is above s;
+       last three, m; NaN before the first frame) is above s, and the gripper is within
+       ``confident_radius_m`` of the goal estimate (0: at any distance);
     2. the trajectory at that eta and the rule's point k on it (``select_control_point``,
        ``rotation_weight`` m/rad);
     3. ``V_WNext``: the point's velocity, the path's (one rollout sample per tick) plus what
@@ -272,7 +273,8 @@ class TimeScaledDctTracker(LeafSystem):
 
     def __init__(self, *, primitive, period_s, plant, frame_E, etas, limits,
                  rotation_weight=0.0, max_eta_steps=2, max_lag_m=0.03, eta_hold_ticks=0,
-                 confident_sigma_m=0.0, kind="rotation_vector", tol=1e-9):
+                 confident_sigma_m=0.0, confident_radius_m=0.0, kind="rotation_vector",
+                 tol=1e-9):
         super().__init__()
         self._primitive = primitive
         self._period = float(period_s)
@@ -289,6 +291,9 @@ class TimeScaledDctTracker(LeafSystem):
         if not confident_sigma_m >= 0:
             raise ValueError(f"confident_sigma_m {confident_sigma_m!r}: must be >= 0")
         self._confident_sigma = float(confident_sigma_m)
+        if not confident_radius_m >= 0:
+            raise ValueError(f"confident_radius_m {confident_radius_m!r}: must be >= 0")
+        self._confident_radius = float(confident_radius_m)
         self._kind = kind
         self._tol = tol
         # Rollout time per tick: one sample of the demonstration's step per control period.
@@ -389,7 +394,7 @@ class TimeScaledDctTracker(LeafSystem):
         if len(self._etas) > 1 and state[0] >= 0:
             i_chosen, progress = self._choose_eta_index(
                 context, start, goal, goal_rate, state, i_eta, pose_of, paths)
-            if state[0] > 0 and i_chosen < i_eta and not self._goal_confident(context):
+            if state[0] > 0 and i_chosen < i_eta and not self._goal_confident(context, X_WGoal):
                 i_chosen = i_eta
             # The first choice is free.
             i_eta, faster = (self._held(i_eta, i_chosen, faster) if state[0] > 0
@@ -405,11 +410,16 @@ class TimeScaledDctTracker(LeafSystem):
         V_next = coordinate_rate_to_twist(pose_of, X[k], q_rate)
         value.set_value((k, X[k].copy(), i_eta, pose_of(X[k]), V_next, faster))
 
-    def _goal_confident(self, context):
+    def _goal_confident(self, context, X_WGoal):
         """False while the goal estimate's position sigma is above ``confident_sigma_m`` (or
-        not yet known); True when the rule is off."""
+        not yet known) and the gripper is within ``confident_radius_m`` of ``X_WGoal``; True
+        when the rule is off."""
         if self._sigma_port is None:
             return True
+        if self._confident_radius > 0:
+            p_WE = self._pose_port.Eval(context).translation()
+            if np.linalg.norm(p_WE - X_WGoal.translation()) > self._confident_radius:
+                return True
         sigma_p = self._sigma_port.Eval(context)[3:]
         return bool(np.all(sigma_p <= self._confident_sigma))
 
