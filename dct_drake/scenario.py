@@ -276,15 +276,17 @@ class DctTrackerConfig:
     eta_hold_ticks: int = 0
     """A faster eta is taken only once the per-tick choice asked for one this many ticks in a
     row (a slower one at once); 0 (default): at once, as the choice says."""
-    eta_confident_sigma_m: float = 0.0
+    eta_confident_sigma_m: typing.Optional[float] = None
     """While the goal estimate's position standard deviation (its largest axis, m; the shared
     estimator's ``sigma_WGoal``) is above this, eta is not made faster (a slower one is
     taken at once): the estimate is least sure exactly where it is furthest off, and a
-    faster eta there chases its error. 0 (default): off. Needs the filtered estimator."""
-    eta_confident_radius_m: float = 0.0
+    faster eta there chases its error. Unset or 0 (default): off. Needs the filtered
+    estimator. (Unset, the dump leaves it out, so the digests that key stored sweep trials
+    do not change.)"""
+    eta_confident_radius_m: typing.Optional[float] = None
     """With ``eta_confident_sigma_m``: hold eta back only while the gripper is within this
     distance (m) of the goal estimate, where the estimate's error can push it out of the band;
-    0 (default): at any distance."""
+    unset or 0 (default): at any distance."""
     max_lag_m: float = 0.03
     """While the gripper lags its control point by more than this (m; weighted SE(3)
     distance), the time scaling only slows down: the feedback must not cut the corner of a
@@ -1152,10 +1154,10 @@ SCENARIO_RANGES = [
           why="the fraction of the joint cap the time scaling plans for"),
     Bound("dct_tracker.eta_hold_ticks", 0, 1000, "ticks", integer=True,
           why="0: a faster eta at once, as the per-tick choice says"),
-    Bound("dct_tracker.eta_confident_sigma_m", 0.0, 1.0, "m",
-          why="0: eta's choice ignores the goal estimate's uncertainty"),
-    Bound("dct_tracker.eta_confident_radius_m", 0.0, 10.0, "m",
-          why="0: the uncertainty hold at any distance from the goal"),
+    Bound("dct_tracker.eta_confident_sigma_m", 0.0, 1.0, "m", optional=True,
+          why="null or 0: eta's choice ignores the goal estimate's uncertainty"),
+    Bound("dct_tracker.eta_confident_radius_m", 0.0, 10.0, "m", optional=True,
+          why="null or 0: the uncertainty hold at any distance from the goal"),
     Bound("dct_tracker.max_lag_m", 0.0, 1.0, "m", lo_open=True,
           why="lag beyond which the time scaling only slows down"),
     Bound("dct_tracker.rotation_weight", 0.0, 10.0, "m/rad",

@@ -20,6 +20,7 @@ from dct_drake.scenario import (
     disturbance_end_s,
     load_scenario,
     override_yaml,
+    scenario_digest,
     scenario_to_yaml,
     with_overrides,
 )
@@ -207,6 +208,16 @@ def test_an_unset_calibration_error_leaves_the_scenario_dump_as_it_was(tmp_path)
     # An explicit null is the default.
     assert load_scenario(path, overrides="perception: {noise: {extrinsic_bias_angle_rad: null}}"
                          ).perception.noise.extrinsic_bias_angle_rad is None
+
+
+def test_the_unset_eta_confidence_hold_leaves_the_scenario_dump_as_it_was(tmp_path):
+    """``dct_tracker.eta_confident_sigma_m`` and ``_radius_m`` default to None (off), which the
+    dump leaves out, as the calibration fields above: stored sweep trials keep their digests."""
+    path = _copy_scenarios(tmp_path) / "mixed_disturbance.yaml"
+    assert "eta_confident" not in scenario_to_yaml(load_scenario(path))
+    held = load_scenario(path, overrides=override_yaml(["dct_tracker.eta_confident_sigma_m=0.002"]))
+    assert "eta_confident_sigma_m: 0.002" in scenario_to_yaml(held)
+    assert scenario_digest(held) != scenario_digest(load_scenario(path))
 
 
 def test_defaults():

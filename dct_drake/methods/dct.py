@@ -151,8 +151,8 @@ def _make_tracker(inputs, *, law="pose"):
             rotation_weight=config.rotation_weight,
             max_lag_m=config.max_lag_m,
             eta_hold_ticks=config.eta_hold_ticks,
-            confident_sigma_m=config.eta_confident_sigma_m,
-            confident_radius_m=config.eta_confident_radius_m,
+            confident_sigma_m=config.eta_confident_sigma_m or 0.0,
+            confident_radius_m=config.eta_confident_radius_m or 0.0,
         ),
     )
     if inputs.estimator == "filtered":
