@@ -261,3 +261,31 @@ def test_a_restarted_sender_is_taken_up_again_after_a_long_gap_back():
         "ACCEPTED", "ACCEPTED", "NOT_NEWER", "RESTARTED", "ACCEPTED", "NOT_NEWER"]
     assert restarting.latest.utime == to_utime(0.01)
     assert restarting.counts["RESTARTED"] == 1 and restarting.counts["NOT_NEWER"] == 2
+
+
+def test_the_control_process_gives_dct_the_goal_estimates_sigma_when_it_asks():
+    # With the eta-confidence hold on, dct's tracker reads sigma_WGoal: the control process
+    # must connect it from its own goal stage, as the in-process station does.
+    from pydrake.lcm import DrakeLcm
+
+    from dct_drake.hardware import build_control_diagram
+    from dct_drake.lcm_boundary import (
+        COMMAND_CHANNEL, DETECTION_CHANNEL, LCM_SELF_TEST, STATUS_CHANNEL, MessageInbox)
+    from dct_drake.models import resolve_scenario
+    from dct_drake.scenario import load_scenario
+
+    scenario = load_scenario(resolve_scenario("mixed_disturbance"),
+                             overrides="{dct_tracker: {eta_confident_sigma_m: 0.002}}")
+    lcm = DrakeLcm("memq://")
+    inbox = MessageInbox(lcm, channels=[STATUS_CHANNEL, DETECTION_CHANNEL],
+                         ignore=[COMMAND_CHANNEL, LCM_SELF_TEST])
+    control = build_control_diagram(scenario, "dct", lcm=lcm, inbox=inbox)
+    assert control.controller.HasInputPort("sigma_WGoal")
+    # Connected (an unconnected port would raise on Eval), to the goal stage's output.
+    tracker = control.controller.GetSubsystemByName("dct_tracker")
+    context = control.diagram.CreateDefaultContext()
+    control.diagram.ExecuteInitializationEvents(context)
+    sigma = tracker.GetInputPort("sigma_WGoal").Eval(
+        tracker.GetMyContextFromRoot(context))
+    # Before the first detection the goal stage's sigma is NaN: unsure, as in process.
+    assert sigma.shape == (6,) and np.all(np.isnan(sigma))
