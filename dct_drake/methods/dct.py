@@ -165,7 +165,8 @@ def _make_tracker(inputs, *, law="pose"):
         if inputs.estimator != "filtered":
             raise InputError(f"{scenario.name}: dct_tracker.eta_confident_sigma_m needs the "
                              f"goal estimate's uncertainty, which estimator "
-                             f"{inputs.estimator!r} does not give; set it 0 or use 'filtered'")
+                             f"{inputs.estimator!r} does not give; leave it unset or use "
+                             f"'filtered'")
         builder.ExportInput(tracker.GetInputPort("sigma_WGoal"), "sigma_WGoal")
     goal_input = tracker.GetInputPort("X_WGoal")
     # A gain above the control rate would overshoot the control point within a tick.
