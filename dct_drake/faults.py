@@ -436,10 +436,11 @@ def run_to_break(scenario_path, methods, axes, *, attempts=MIN_BREAK_ATTEMPTS, s
     summary.partial = {cell: breaking.search_state(BREAK_AXES[cell[1]], outcomes[cell])
                        for cell in incomplete}
     summary.rows, summary.distinct = list(rows.values()), len(keys)
-    write_table(out_dir / "breaking_points.csv", breaking_point_rows(summary, methods, axes))
+    point_rows = breaking_point_rows(summary, methods, axes)
+    write_table(out_dir / "breaking_points.csv", point_rows)
     write_table(out_dir / "breaking_levels.csv", breaking_level_rows(summary))
     write_atomically(out_dir / "breaking_points.md", lambda tmp: Path(tmp).write_text(
-        breaking_points_markdown(breaking_point_rows(summary, methods, axes))))
+        breaking_points_markdown(point_rows)))
     write_breaking_figure(out_dir / "breaking_points.png", summary, methods, axes)
     return summary
 

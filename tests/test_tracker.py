@@ -691,20 +691,14 @@ def test_the_station_gives_dct_the_goal_estimates_sigma_when_it_asks():
 
     scenario = load_scenario(DEFAULT_SCENARIO,
                              overrides="{dct_tracker: {eta_confident_sigma_m: 0.002}}")
-    diagram = build_tracking_diagram(scenario, "dct").diagram
+    tracking = build_tracking_diagram(scenario, "dct")
+    diagram = tracking.diagram
     context = diagram.CreateDefaultContext()
     diagram.ExecuteInitializationEvents(context)
-    tracker = next(s for s in _subsystems(diagram) if s.get_name() == "dct_tracker")
+    tracker = tracking.controller.GetSubsystemByName("dct_tracker")
     # Connected (an unconnected port raises on Eval); NaN before the first frame.
     sigma = tracker.GetInputPort("sigma_WGoal").Eval(tracker.GetMyContextFromRoot(context))
     assert sigma.shape == (6,) and np.all(np.isnan(sigma))
     # The raw goal has no uncertainty to give: refused, naming the field.
     with pytest.raises(ValueError, match="eta_confident_sigma_m"):
         build_tracking_diagram(dataclasses.replace(scenario, estimator="raw"), "dct")
-
-
-def _subsystems(diagram):
-    for system in diagram.GetSystems():
-        yield system
-        if hasattr(system, "GetSystems"):
-            yield from _subsystems(system)
