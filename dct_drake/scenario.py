@@ -517,7 +517,13 @@ def scenario_to_yaml(scenario: Scenario) -> str:
 
 def scenario_digest(scenario: Scenario) -> str:
     """A short digest (16 hex digits) of the scenario's typed YAML dump: equal scenarios have
-    equal digests (the sweep keys its stored trials by it)."""
+    equal digests (the sweep keys its stored trials by it). The demonstration enters by its
+    file's content, not its path (``load_scenario`` makes that absolute): a store resumes from
+    a checkout in another folder, and a changed demonstration is a changed scenario."""
+    demo = scenario.demonstration_path
+    if scenario.demonstration and demo.is_file():
+        content = hashlib.sha256(demo.read_bytes()).hexdigest()
+        scenario = dc.replace(scenario, demonstration=f"sha256:{content}")
     return hashlib.sha256(yaml_dump_typed(scenario).encode()).hexdigest()[:16]
 
 

@@ -220,6 +220,22 @@ def test_the_unset_eta_confidence_hold_leaves_the_scenario_dump_as_it_was(tmp_pa
     assert scenario_digest(held) != scenario_digest(load_scenario(path))
 
 
+def test_the_digest_is_the_scenarios_not_its_folders(tmp_path):
+    """The same scenario and demonstration in two folders have one digest (a store resumes
+    from a checkout elsewhere); a changed demonstration file changes it."""
+    one, two = tmp_path / "one", tmp_path / "two"
+    for folder in (one, two):
+        folder.mkdir()
+        _copy_scenarios(folder)
+    a, b = (load_scenario(folder / "mixed_disturbance.yaml") for folder in (one, two))
+    assert a.demonstration != b.demonstration
+    assert scenario_digest(a) == scenario_digest(b)
+    demo = two / "demos" / "approach.csv"
+    lines = demo.read_text().splitlines()
+    demo.write_text("\n".join(lines[:-1]) + "\n")
+    assert scenario_digest(load_scenario(two / "mixed_disturbance.yaml")) != scenario_digest(a)
+
+
 def test_defaults():
     s = Scenario()
     assert s.seed == 0
