@@ -3,10 +3,7 @@
 # faults --to-break (10 attempts per level, seeds shared by all methods, kinematic arm), then
 # the record's copies of its tables and figure. Resumable: a re-run reads the store OUT
 # (default out/breaking) and goes on where it stopped; STORE_TAR, when set, is a store packed
-# by an earlier, unfinished run, unpacked into OUT first. SCENARIO (default the shipped
-# mixed_disturbance.yaml): the base scenario's file. A stored trial is keyed by the scenario's
-# digest, which holds the absolute path of its demonstration: a packed store resumes only
-# with the base scenario read from the folder it ran from (the README says which).
+# by an earlier, unfinished run, unpacked into OUT first.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=experiments/breaking-points-test
@@ -17,7 +14,7 @@ fi
 # STORED_ONLY=1: run no trial, write the tables of the searches as far as the store goes (the
 # command then exits 1 while a search is unfinished, which is not an error here).
 status=0
-dct-drake faults --to-break --split test --workers 2 ${SCENARIO:+--scenario "$SCENARIO"} \
+dct-drake faults --to-break --split test --workers 2 \
   --methods dct,dct-paper,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan --out "$out" \
   ${STORED_ONLY:+--stored-only} || status=$?
 if (( status != 0 )) && ! [[ -n "${STORED_ONLY:-}" && $status == 1 ]]; then
