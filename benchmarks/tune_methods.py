@@ -12,8 +12,12 @@ pick per method).
 
     python benchmarks/tune_methods.py --out out/tuning_dev [--attempts 2]
         [--methods pbvs ibvs ...] [--workers 2] [--split dev]
+        [--commander drake --grid around-defaults]
 
-``--split test`` is refused: tuning never reads test seeds.
+``--split test`` is refused: tuning never reads test seeds. ``--commander`` tunes every
+method for that commander (without it, each scenario's, which is how the shipped defaults
+were tuned). ``--grid around-defaults`` re-tunes with the same effort around today's
+defaults (``CENTRED_GRID``) instead of the first tuning's ``GRID``.
 """
 
 import argparse
@@ -40,19 +44,40 @@ DEV_SCENARIOS = (
 """Two scenarios of each of the paper's four motion categories and one of each perception
 condition, chosen by name before any trial ran."""
 
+CENTRED_FACTORS = {"predictive": (0.2, 1.0, 5.0)}
+"""A re-tuning's values are the shipped default times these factors (default: a half, one and
+two; predictive's quadratic weight a fifth and five times, as in ``GRID``)."""
+
+
+def centred_grid():
+    """method -> (field, values): the same effort as ``GRID``, around the shipped defaults."""
+    from dct_drake.scenario import BaselineGains, DctTrackerConfig
+
+    defaults = {"dct_tracker": DctTrackerConfig(), "baselines": BaselineGains()}
+    grid = {}
+    for method, (key, _) in GRID.items():
+        section, field = key.split(".")
+        default = float(getattr(defaults[section], field))
+        factors = CENTRED_FACTORS.get(method, (0.5, 1.0, 2.0))
+        grid[method] = (key, tuple(float(f"{default * f:.6g}") for f in factors))
+    return grid
+
+
 PROFILES = ("marker", "learned_keypoints")
 
 
-def tasks(methods, attempts, split):
+def tasks(methods, attempts, split, *, grid=GRID, commander=None):
     from dct_drake.models import resolve_scenario
     from dct_drake.sweep import make_tasks
     from dct_drake.sweep.plan import resolve_scenarios
 
     scenarios = resolve_scenarios([(resolve_scenario(name), None) for name in DEV_SCENARIOS])
+    command = (("commander", commander),) if commander else ()
     out = []
     for method in methods:
-        key, values = GRID[method]
-        variants = [(("plant", "kinematic"), ("profile", profile), ("set", key, repr(value)))
+        key, values = grid[method]
+        variants = [(("plant", "kinematic"), ("profile", profile)) + command
+                    + (("set", key, repr(value)),)
                     for profile in PROFILES for value in values]
         out += make_tasks(scenarios, [method], attempts, variants=variants, keep_series=False,
                           split=split)
@@ -101,12 +126,15 @@ def main():
     parser.add_argument("--methods", nargs="+", default=list(GRID), choices=list(GRID))
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--split", default="dev", choices=("dev", "test"))
+    parser.add_argument("--commander", default=None, choices=("legacy", "drake"))
+    parser.add_argument("--grid", default="first", choices=("first", "around-defaults"))
     args = parser.parse_args()
+    grid = GRID if args.grid == "first" else centred_grid()
     if args.split != "dev":
         print("tune_methods.py: --split test is refused: tuning reads dev seeds only",
               file=sys.stderr)
         return 2
-    todo = tasks(args.methods, args.attempts, args.split)
+    todo = tasks(args.methods, args.attempts, args.split, grid=grid, commander=args.commander)
     run_tasks(todo, out_dir=args.out, workers=args.workers, name="tune")
     rows = []
     for task in todo:
@@ -114,7 +142,8 @@ def main():
         metrics = (record or {}).get("metrics") or {}
         rows.append({
             "method": task.method, "key": task.variant[-1][1], "value": _value(task),
-            "profile": task.variant[1][1], "scenario": task.scenario, "split": task.split,
+            "profile": task.variant[1][1], "commander": args.commander or "scenario's",
+            "scenario": task.scenario, "split": task.split,
             "attempt": task.attempt, "seed": task.seed,
             "error": (record or {}).get("error", "not run"),
             "success": bool(metrics.get("success")) and not (record or {}).get("error"),
@@ -126,12 +155,14 @@ def main():
         })
     write_table(args.out / "rows.csv", rows, columns=list(rows[0]))
     table = summarize(rows)
+    commander = args.commander or "each scenario's"
     lines = [f"Dev split, {len(DEV_SCENARIOS)} scenarios x {args.attempts} attempts x "
-             f"{len(PROFILES)} profiles per value, kinematic arm, the filtered goal.", "",
+             f"{len(PROFILES)} profiles per value, kinematic arm, the filtered goal, "
+             f"commander: {commander}.", "",
              "| Method | Field | Value | SR (%) | Exits (ctrl.)/trial | Dur. of successes (s) |",
              "|---|---|---|---|---|---|"]
     for method in args.methods:
-        key, values = GRID[method]
+        key, values = grid[method]
         for value in values:
             e = table[(method, float(value))]
             dur = sum(e["dur"]) / len(e["dur"]) if e["dur"] else math.nan
@@ -139,7 +170,7 @@ def main():
                          f"{e['exits'] / e['n']:.2f} | {dur:.2f} |")
     lines += ["", "Picked by the fixed rule (highest SR; within one trial, fewer controller "
               "exits, then shorter Dur.):", ""]
-    lines += [f"- {method}: `{GRID[method][0]}` = {choose(table, method):g}"
+    lines += [f"- {method}: `{grid[method][0]}` = {choose(table, method):g}"
               for method in args.methods]
     (args.out / "choice.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
