@@ -1,9 +1,10 @@
 """The two commanders side by side, per profile, from a bench store of run.sh.
 
-    python experiments/commander-suite-dev/summarize.py PROFILE STORE
+    python experiments/commander-suite-dev/summarize.py PROFILE STORE [STORE ...] [--dest DIR]
 
-Splits STORE/results.csv by the ``commander=`` part of its variant into
-PROFILE/results_legacy.csv and PROFILE/results_drake.csv, and writes PROFILE/commanders.md:
+Splits the stores' results.csv by the ``commander=`` part of their variants into
+DIR/results_legacy.csv and DIR/results_drake.csv, and writes DIR/commanders.md (DIR: PROFILE
+beside this file unless given; several stores: one per commander, e.g. each at its own gains):
 per method SR, controller-caused band exits, OS/OC and settling time (over the trials both
 commanders succeeded) of each commander, the stops (ticks the commander's solver found no
 solution, from the stored trials' safety counts), the largest measured joint speed over the
@@ -25,20 +26,23 @@ def commander_of(variant):
     return dict(part.split("=", 1) for part in variant.split("+") if "=" in part)["commander"]
 
 
-def main(profile, store):
-    store = Path(store)
-    with open(store / "results.csv", newline="") as f:
-        reader = csv.DictReader(f)
-        fields, rows = reader.fieldnames, list(reader)
-    dest = HERE / profile
-    dest.mkdir(exist_ok=True)
+def main(profile, *stores, dest=None):
+    stores = [Path(store) for store in stores]
+    fields, rows = None, []
+    for store in stores:
+        with open(store / "results.csv", newline="") as f:
+            reader = csv.DictReader(f)
+            fields = fields or reader.fieldnames
+            rows += list(reader)
+    dest = HERE / profile if dest is None else Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
     for commander in COMMANDERS:
         with open(dest / f"results_{commander}.csv", "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=fields, lineterminator="\n")
             writer.writeheader()
             writer.writerows(r for r in rows if commander_of(r["variant"]) == commander)
     safety = {}
-    for path in (store / "trials").glob("*/*/*.json"):
+    for path in (p for store in stores for p in (store / "trials").glob("*/*/*.json")):
         record = json.loads(path.read_text())
         safety[(record["scenario"], record["method"], record["commander"],
                 record["attempt"])] = record["safety"]
@@ -93,4 +97,10 @@ def main(profile, store):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    args = sys.argv[1:]
+    dest = None
+    if "--dest" in args:
+        i = args.index("--dest")
+        dest = args[i + 1]
+        del args[i:i + 2]
+    main(*args, dest=dest)
