@@ -10,6 +10,7 @@ per trial of each mode.
 
     python benchmarks/compare_plant_modes.py [--scenarios NAME ...] [--methods LIST]
         [--attempts 1] [--duration S] [--workers 1] [--csv FILE] [--split dev|test]
+        [--commander legacy|drake] [--override KEY=VALUE ...]
 
 Scenarios are names in ``scenarios/`` (default: the whole ``paper_suite.yaml``); attempt a
 has the seed ``dct-drake bench`` gives it on ``--split`` (scenario seed + a on dev).
@@ -46,12 +47,17 @@ def outcomes_agree(dynamic, kinematic, *, pe_mm=PE_TOLERANCE_MM, dur_s=DUR_TOLER
 
 def _run_pair(job):
     from dct_drake.models import scenarios_dir
-    from dct_drake.scenario import load_scenario, with_plant
+    from dct_drake.scenario import load_scenario, override_yaml, with_plant
     from dct_drake.trial import simulate_trial
 
-    name, method, seed, duration = job
+    from dct_drake.scenario import with_commander, with_overrides
+
+    name, method, seed, duration, commander, assignments = job
     overrides = None if duration is None else f"duration_s: {float(duration)!r}"
     scenario = load_scenario(scenarios_dir() / f"{name}.yaml", overrides=overrides)
+    scenario = with_commander(scenario, commander)
+    if assignments:
+        scenario = with_overrides(scenario, override_yaml(assignments), where="--override")
     out = {}
     for mode in ("dynamic", "kinematic"):
         start = time.perf_counter()
@@ -83,6 +89,10 @@ def main():
     parser.add_argument("--pe-mm", type=float, default=PE_TOLERANCE_MM)
     parser.add_argument("--dur-s", type=float, default=DUR_TOLERANCE_S)
     parser.add_argument("--csv", default=None, help="also write one row per trial here")
+    parser.add_argument("--commander", default=None, choices=("legacy", "drake"),
+                        help="robot.commander of every trial (default: each scenario's)")
+    parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
+                        help="a scenario field of every trial, as dct-drake bench's")
     add_split_argument(parser)
     args = parser.parse_args()
 
@@ -93,7 +103,8 @@ def main():
         seed = load_scenario(scenarios_dir() / f"{name}.yaml").seed
         for method in methods:
             for a in range(args.attempts):
-                jobs.append((name, method, trial_seed(seed, args.split, a), args.duration))
+                jobs.append((name, method, trial_seed(seed, args.split, a), args.duration,
+                             args.commander, tuple(args.override)))
 
     print(f"{len(jobs)} trials x 2 plant modes")
     print(f"  {'scenario':<32s} {'method':<14s} {'seed':>4s}  {'success d/k':>11s} "
@@ -106,7 +117,7 @@ def main():
         results = pool.map(_run_pair, jobs)  # yields in order, as the trials finish
     else:
         results = map(_run_pair, jobs)
-    for (name, method, seed, _), out in results:
+    for (name, method, seed, *_), out in results:
         (d, wall_d), (k, wall_k) = out["dynamic"], out["kinematic"]
         agree, reason = outcomes_agree(d, k, pe_mm=args.pe_mm, dur_s=args.dur_s)
         dur = lambda m: f"{m.duration_s:.2f}" if m.settled else "-"  # noqa: E731
