@@ -27,9 +27,5 @@ done
 for profile in learned_keypoints marker; do
   python experiments/commander-suite-dev/summarize.py "$profile" \
     "out/retuned_legacy_$profile" "out/retuned_drake_$profile" --dest "$here/$profile" > /dev/null
-  for commander in legacy drake; do
-    csv=$here/$profile/results_$commander.csv
-    dct-drake results tables "$csv" --reference dct > "$here/$profile/table_$commander.md"
-    dct-drake results bounds "$csv" > "$here/$profile/settling_bounds_$commander.txt"
-  done
+  experiments/commander-suite-dev/tables.sh "$here/$profile"
 done

@@ -14,9 +14,5 @@ for profile in learned_keypoints marker; do
   dct-drake bench --split dev --attempts "${ATTEMPTS:-1}" --workers 2 --profile "$profile" \
     --methods "$methods" --commander legacy,drake --out "$out"
   python "$here/summarize.py" "$profile" "$out" > /dev/null
-  for commander in legacy drake; do
-    csv=$here/$profile/results_$commander.csv
-    dct-drake results tables "$csv" --reference dct > "$here/$profile/table_$commander.md"
-    dct-drake results bounds "$csv" > "$here/$profile/settling_bounds_$commander.txt"
-  done
+  experiments/commander-suite-dev/tables.sh "$here/$profile"
 done
