@@ -556,6 +556,34 @@ def test_a_variant_reaches_the_trial_and_keys_the_records(tmp_path, monkeypatch)
     assert (again.ran, again.skipped) == (0, 1)
 
 
+def test_a_variant_with_many_overrides_is_stored_under_a_short_folder_and_resumes(tmp_path):
+    """Six overrides made a folder name over 255 bytes, which the file system refused."""
+    from dct_drake.sweep.store import MAX_FOLDER_BYTES, trial_folder, trial_name
+
+    scenarios = sweep.resolve_scenarios([(SCENARIOS / "rotation.yaml", "rotation")],
+                                        duration_s=0.2)
+    variant = (("plant", "kinematic"), ("profile", "learned_keypoints")) + tuple(
+        ("set", key, value) for key, value in (
+            ("dct_tracker.feedback_gain", "10"), ("baselines.pbvs_gain", "4"),
+            ("baselines.pbvs_ff_gain", "2"), ("baselines.ibvs_gain", "2.5"),
+            ("baselines.predictive_smoothness", "0.5"),
+            ("baselines.global_plan_servo_gain", "8"))) + (("commander", "legacy"),)
+    assert len(trial_name("rotation", variant).encode()) > 255
+    folder = trial_folder("rotation", variant)
+    assert len(folder.encode()) <= MAX_FOLDER_BYTES and "~" in folder
+    assert folder != trial_folder("rotation", variant[:-1] + (("set", "x.y", "9"),))
+    assert trial_folder("rotation", variant[:1]) == "rotation+plant=kinematic"
+    out = tmp_path / "out"
+    first = sweep.run_bench(scenarios, ["pbvs"], attempts=1, workers=0, out_dir=out,
+                            duration_s=0.2, variant=variant)
+    assert (first.ran, first.errors, first.not_run) == (1, 0, 0)
+    record = json.loads((out / "trials" / folder / "pbvs" / "0.json").read_text())
+    assert record["variant"] == [list(step) for step in variant]
+    again = sweep.run_bench(scenarios, ["pbvs"], attempts=1, workers=0, out_dir=out,
+                            duration_s=0.2, variant=variant)
+    assert (again.ran, again.skipped) == (0, 1)
+
+
 def test_worker_with_another_scenario_loses_the_trial_unrecorded(tmp_path, capsys):
     import dataclasses
 

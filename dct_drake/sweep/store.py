@@ -5,7 +5,9 @@ A record is keyed by (scenario, method, attempt, variant, split) and stored as
 ``OUT/trials/<name>/<method>/<attempt>.json``, where ``<name>`` is the scenario's name, then
 ``+<variant label>`` for a variant (``variants.variant_label``) and ``+test`` on the test split
 (``split``), e.g. ``mixed_disturbance+plant=kinematic+test``: a dev and a test trial never
-share a record (a variant label always holds a ``=``, so it never reads as a split). A record
+share a record (a variant label always holds a ``=``, so it never reads as a split). A name
+longer than ``MAX_FOLDER_BYTES`` (many overrides) is cut and ends in ``~`` and a hash of the
+whole name (``trial_folder``): file systems refuse names over 255 bytes. A record
 stored before splits (no ``split`` field) is a dev one, in its old place. It is written
 atomically as soon as the trial finishes (a temporary file in the same folder, flushed to
 disk, renamed over), with the plot series beside it as ``<attempt>.npz`` when kept. A stored
@@ -19,6 +21,7 @@ import contextlib
 import csv
 import dataclasses as dc
 import fcntl
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -40,8 +43,25 @@ def trial_name(scenario, variant=(), split=DEFAULT_SPLIT):
     return "+".join([scenario, *labels])
 
 
+MAX_FOLDER_BYTES = 200
+"""The longest trial folder name kept whole (bytes; ext4 and most others allow 255)."""
+
+
+def trial_folder(scenario, variant=(), split=DEFAULT_SPLIT):
+    """The folder of a trial's records: ``trial_name``, or when that is longer than
+    ``MAX_FOLDER_BYTES``, its first bytes, ``~`` and 16 hex digits of its SHA-256 (the record
+    inside holds the whole variant, which a resume checks)."""
+    name = trial_name(scenario, variant, split)
+    encoded = name.encode()
+    if len(encoded) <= MAX_FOLDER_BYTES:
+        return name
+    digest = hashlib.sha256(encoded).hexdigest()[:16]
+    head = encoded[:MAX_FOLDER_BYTES - 17].decode(errors="ignore")
+    return f"{head}~{digest}"
+
+
 def record_path(out_dir, scenario, method, attempt, variant=(), split=DEFAULT_SPLIT):
-    return (Path(out_dir) / "trials" / trial_name(scenario, variant, split) / method
+    return (Path(out_dir) / "trials" / trial_folder(scenario, variant, split) / method
             / f"{attempt}.json")
 
 
