@@ -32,8 +32,14 @@ def main(profile, *stores, dest=None):
     for store in stores:
         with open(store / "results.csv", newline="") as f:
             reader = csv.DictReader(f)
-            fields = fields or reader.fieldnames
-            rows += list(reader)
+            store_rows = list(reader)
+        if "variant" not in reader.fieldnames:
+            # One commander in the store: the bench wrote no variant column.
+            record = json.loads(next((store / "trials").glob("*/*/*.json")).read_text())
+            for row in store_rows:
+                row["variant"] = f"commander={record['commander']}"
+        fields = fields or list(store_rows[0])
+        rows += store_rows
     dest = HERE / profile if dest is None else Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     for commander in COMMANDERS:
