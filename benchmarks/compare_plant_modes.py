@@ -47,10 +47,9 @@ def outcomes_agree(dynamic, kinematic, *, pe_mm=PE_TOLERANCE_MM, dur_s=DUR_TOLER
 
 def _run_pair(job):
     from dct_drake.models import scenarios_dir
-    from dct_drake.scenario import load_scenario, override_yaml, with_plant
+    from dct_drake.scenario import (
+        load_scenario, override_yaml, with_commander, with_overrides, with_plant)
     from dct_drake.trial import simulate_trial
-
-    from dct_drake.scenario import with_commander, with_overrides
 
     name, method, seed, duration, commander, assignments = job
     overrides = None if duration is None else f"duration_s: {float(duration)!r}"

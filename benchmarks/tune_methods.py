@@ -17,7 +17,7 @@ pick per method).
 ``--split test`` is refused: tuning never reads test seeds. ``--commander`` tunes every
 method for that commander (without it, each scenario's, which is how the shipped defaults
 were tuned). ``--grid around-defaults`` re-tunes with the same effort around today's
-defaults (``CENTRED_GRID``) instead of the first tuning's ``GRID``.
+defaults (``centred_grid``) instead of the first tuning's ``GRID``.
 """
 
 import argparse
@@ -129,11 +129,11 @@ def main():
     parser.add_argument("--commander", default=None, choices=("legacy", "drake"))
     parser.add_argument("--grid", default="first", choices=("first", "around-defaults"))
     args = parser.parse_args()
-    grid = GRID if args.grid == "first" else centred_grid()
     if args.split != "dev":
         print("tune_methods.py: --split test is refused: tuning reads dev seeds only",
               file=sys.stderr)
         return 2
+    grid = GRID if args.grid == "first" else centred_grid()
     todo = tasks(args.methods, args.attempts, args.split, grid=grid, commander=args.commander)
     run_tasks(todo, out_dir=args.out, workers=args.workers, name="tune")
     rows = []

@@ -8,6 +8,7 @@ completes the sweep and equals an uninterrupted run."""
 import csv
 import errno
 import json
+import multiprocessing
 import os
 from pathlib import Path
 import signal
@@ -421,11 +422,14 @@ def test_an_interrupted_pool_is_wound_up_before_the_interrupt_goes_on():
     leaves the executor. Left running, it closes its wake-up pipe while the interpreter's exit
     writes to it (``concurrent.futures.process._python_exit``), a traceback after exit 130."""
     assert not _manager_threads()
+    others = set(multiprocessing.active_children())
     runs = LocalExecutor(workers=1).run([0.0, 60.0, 60.0], function=time.sleep)
     first = next(runs)
     assert first.task == 0.0 and first.record is None and not first.lost
-    started = time.monotonic()
+    workers = [p for p in multiprocessing.active_children() if p not in others]
+    assert len(workers) == 1 and workers[0].is_alive()  # in its 60 s sleep
     with pytest.raises(KeyboardInterrupt):
         runs.throw(KeyboardInterrupt())
     assert not _manager_threads()
-    assert time.monotonic() - started < 30  # the 60 s sleep stopped, not waited for
+    # The sleep was stopped, not waited for: the worker ended by SIGTERM, not by returning.
+    assert workers[0].exitcode == -signal.SIGTERM

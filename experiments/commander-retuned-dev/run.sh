@@ -15,9 +15,7 @@ for commander in legacy drake; do
   cp "out/retune_$commander/rows.csv" "$here/tuning_rows_$commander.csv"
 done
 for commander in legacy drake; do
-  # "- pbvs: `baselines.pbvs_gain` = 8" -> --override baselines.pbvs_gain=8
-  mapfile -t picks < <(sed -n 's/^- [a-z-]*: `\([^`]*\)` = \(.*\)$/--override=\1=\2/p' \
-    "$here/choice_$commander.md")
+  mapfile -t picks < <("$here/picks.sh" "$commander")
   for profile in learned_keypoints marker; do
     dct-drake bench --split dev --attempts 1 --workers 2 --profile "$profile" \
       --methods "$methods" --commander "$commander" "${picks[@]}" \

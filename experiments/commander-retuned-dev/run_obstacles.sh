@@ -8,8 +8,7 @@ cd "$(dirname "$0")/../.."
 here=experiments/commander-retuned-dev
 methods=dct,ibvs,pbvs,predictive,predictive-obstacle,global-plan,global-plan-opt
 for commander in legacy drake; do
-  mapfile -t picks < <(sed -n 's/^- [a-z-]*: `\([^`]*\)` = \(.*\)$/--override=\1=\2/p' \
-    "$here/choice_$commander.md")
+  mapfile -t picks < <("$here/picks.sh" "$commander")
   rows=()
   for suite in obstacle_suite obstacle_moving_suite; do
     out=out/retuned_obstacles_${commander}_$suite

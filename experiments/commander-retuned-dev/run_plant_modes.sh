@@ -8,8 +8,7 @@ cd "$(dirname "$0")/../.."
 here=experiments/commander-retuned-dev
 mkdir -p "$here/plant_modes"
 for commander in legacy drake; do
-  mapfile -t picks < <(sed -n 's/^- [a-z-]*: `\([^`]*\)` = \(.*\)$/--override=\1=\2/p' \
-    "$here/choice_$commander.md")
+  mapfile -t picks < <("$here/picks.sh" "$commander")
   python benchmarks/compare_plant_modes.py --methods dct,pbvs --workers 2 \
     --commander "$commander" "${picks[@]}" --csv "$here/plant_modes/$commander.csv" \
     2>/dev/null | tee "$here/plant_modes/$commander.txt"

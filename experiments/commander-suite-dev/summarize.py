@@ -11,10 +11,10 @@ solution, from the stored trials' safety counts), the largest measured joint spe
 cap, and the cap's violations.
 """
 
+import argparse
 import csv
 import json
 import statistics
-import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -103,10 +103,9 @@ def main(profile, *stores, dest=None):
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    dest = None
-    if "--dest" in args:
-        i = args.index("--dest")
-        dest = args[i + 1]
-        del args[i:i + 2]
-    main(*args, dest=dest)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("profile")
+    parser.add_argument("stores", nargs="+")
+    parser.add_argument("--dest", default=None)
+    args = parser.parse_args()
+    main(args.profile, *args.stores, dest=args.dest)
