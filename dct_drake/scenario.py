@@ -256,6 +256,12 @@ class DctTrackerConfig:
     """Gain (1/s) of the feedback on the control point; a gain above the control rate is
     clamped to it (the paper's law, the step to the control point in one tick). Chosen on dev
     seeds with the baselines' gains (``experiments/tuning-dev/``)."""
+    control_point_velocity: typing.Optional[bool] = None
+    """With ``feedforward``: whether the law adds the control point's velocity (the path's
+    own and what the goal's estimated motion adds) to the feedback. False: the feedback alone
+    at ``feedback_gain``, which low-passes the noise the goal estimate puts into the re-rolled
+    path at that gain. Unset (default): True, and the dump leaves it out, so the digests that
+    key stored sweep trials do not change."""
     feedforward_max_linear_acceleration: float = 0.0
     """With the feed-forward: its linear part may change by at most this (m/s^2) per second
     (``control_laws.TwistRateLimiter``; the feedback is not limited); 0 (default): no

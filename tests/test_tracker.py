@@ -702,3 +702,41 @@ def test_the_station_gives_dct_the_goal_estimates_sigma_when_it_asks():
     # The raw goal has no uncertainty to give: refused, naming the field.
     with pytest.raises(ValueError, match="eta_confident_sigma_m"):
         build_tracking_diagram(dataclasses.replace(scenario, estimator="raw"), "dct")
+
+
+@pytest.mark.parametrize("method, law_name", [("dct", "pose_velocity_controller"),
+                                              ("dct-keypoint", "keypoint_velocity_controller")])
+def test_without_the_control_points_velocity_the_law_is_the_feedback_alone(method, law_name):
+    """``dct_tracker.control_point_velocity: false``: the law gets a zero feed-forward while
+    the tracker's own ``V_WNext`` is not zero (mid-approach), and its twist is ``feedback_gain``
+    times the pose error to the control point (saturated); unset, the law reads ``V_WNext``."""
+    from pydrake.systems.analysis import Simulator
+
+    from dct_drake.diagram import build_tracking_diagram
+    from dct_drake.saturation import saturate_twist
+    from dct_drake.systems.control_laws import pose_differential_velocity
+
+    def law_at(overrides, t=1.0):
+        scenario = load_scenario(DEFAULT_SCENARIO, overrides=overrides)
+        tracking = build_tracking_diagram(scenario, method)
+        simulator = Simulator(tracking.diagram)
+        simulator.AdvanceTo(t)
+        root = simulator.get_context()
+        tracker = tracking.controller.GetSubsystemByName("dct_tracker")
+        law = tracking.controller.GetSubsystemByName(law_name)
+        law_context = law.GetMyContextFromRoot(root)
+        V_next = tracker.GetOutputPort("V_WNext").Eval(tracker.GetMyContextFromRoot(root))
+        return scenario, law, law_context, V_next
+
+    scenario, law, context, V_next = law_at("{dct_tracker: {control_point_velocity: false}}")
+    assert np.linalg.norm(V_next[3:]) > 0.01
+    np.testing.assert_array_equal(law.GetInputPort("V_WE_feedforward").Eval(context), 0.0)
+    if method == "dct":
+        dt = 1.0 / scenario.control_rate_hz
+        X_WNext = law.GetInputPort("X_WE_desired").Eval(context)
+        X_WE = law.GetInputPort("X_WE").Eval(context)
+        expected = saturate_twist(scenario.dct_tracker.feedback_gain * dt
+                                  * pose_differential_velocity(X_WE, X_WNext, dt))
+        np.testing.assert_allclose(law.get_output_port().Eval(context), expected, atol=1e-12)
+    _, law, context, V_next = law_at(None)
+    np.testing.assert_array_equal(law.GetInputPort("V_WE_feedforward").Eval(context), V_next)
