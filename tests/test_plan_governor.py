@@ -16,9 +16,11 @@ from dct_drake.methods.global_plan import (
     GlobalPlanner,
     MinJerkPath,
     PlanningWork,
+    StretchedPath,
     _PlanState,
+    twist_limit_factor,
 )
-from dct_drake.models import GRASP_FRAME, scenarios_dir
+from dct_drake.models import CARTESIAN_LINEAR_SPEED_LIMIT, GRASP_FRAME, scenarios_dir
 from dct_drake.safety import CAP_TOLERANCE
 from dct_drake.scenario import BaselineGains, load_scenario
 from dct_drake.sweep.variants import apply_variant
@@ -222,3 +224,56 @@ def test_a_finished_plan_hands_over_to_a_servo_that_moves_toward_the_goal():
     Simulator(controller, context).AdvanceTo(1.5)
     plan = context.get_abstract_state(0).get_value().value
     assert np.all(plan.state_at(1.5)[1] == 0.0)
+
+
+def test_a_stretched_path_is_the_same_joint_path_slower():
+    path = MinJerkPath(np.array([np.zeros(7), np.full(7, 0.5), np.full(7, 0.2)]), CAP)
+    slow = StretchedPath(path, 1.5)
+    assert slow.end_time() == pytest.approx(1.5 * path.end_time())
+    for t in np.linspace(0.0, path.end_time(), 7):
+        q, v = path.state(t)
+        q_slow, v_slow = slow.state(1.5 * t)
+        np.testing.assert_allclose(q_slow, q)
+        np.testing.assert_allclose(v_slow, v / 1.5)
+
+
+def test_the_twist_limit_slows_a_fast_plan_to_the_cartesian_limits():
+    """A plan whose grasp frame would pass 0.5 m/s is slowed until its fastest tick is at the
+    limit (checked at 1 ms, between the 10 ms samples of the rule); a slower plan is kept."""
+    scenario = load_scenario(scenarios_dir() / "translation.yaml")
+    planner = GlobalPlanner(scenario)
+    q0 = np.asarray(scenario.robot.initial_q, dtype=float)
+    X_W0 = planner.grasp_pose(q0)
+
+    def peak_speed(path):
+        times = np.arange(0.0, path.end_time(), 0.001)
+        return max(np.linalg.norm(planner.grasp_twist(*path.state(t))[3:]) for t in times)
+
+    def plan_to(offset):
+        waypoints = planner.plan(q0, RigidTransform(X_W0.rotation(), X_W0.translation() + offset))
+        return MinJerkPath(waypoints, CAP)
+
+    fast = plan_to([0.15, -0.2, -0.25])
+    assert peak_speed(fast) > 1.1 * CARTESIAN_LINEAR_SPEED_LIMIT
+    factor = twist_limit_factor(fast, planner.grasp_twist, period_s=0.01)
+    assert factor > 1.1
+    assert peak_speed(StretchedPath(fast, factor)) == pytest.approx(
+        CARTESIAN_LINEAR_SPEED_LIMIT, rel=2e-3)
+    slow = plan_to([0.0, 0.3, 0.0])
+    assert peak_speed(slow) < 0.95 * CARTESIAN_LINEAR_SPEED_LIMIT
+    assert twist_limit_factor(slow, planner.grasp_twist, period_s=0.01) == 1.0
+
+
+def test_on_the_drake_commander_the_planners_command_the_cartesian_limits():
+    """``robot.commander: drake``: every tick's commanded joint velocity moves the grasp frame
+    within 0.5 m/s, to ``CAP_TOLERANCE`` (taken at the measured configuration, not the
+    commanded one; 0.816 m/s measured on the legacy commander in this trial). The measured
+    arm, catching up its tracking error, went up to 6 % faster in it."""
+    scenario = load_scenario(scenarios_dir() / "mixed_disturbance.yaml",
+                             overrides="{duration_s: 3.0, robot: {commander: drake}}")
+    planner = GlobalPlanner(scenario)
+    for method in ("global-plan", "global-plan-opt"):
+        series = simulate_trial(scenario, method, plant="kinematic").series
+        speeds = [np.linalg.norm(planner.grasp_twist(x[:7], v)[3:])
+                  for x, v in zip(series["robot_state"], series["commanded_velocity"])]
+        assert 0.4 < max(speeds) <= CARTESIAN_LINEAR_SPEED_LIMIT * (1 + CAP_TOLERANCE), method

@@ -23,7 +23,10 @@ separate planning model (the work cell and the scenario's obstacles in a Drake
    via point), its duration chosen so that the fastest joint peaks at the joint speed cap,
    or at the commander's acceleration bound (8 rad/s^2, the twist methods' bound) for a
    short step. Joint-space lines between configurations within the position limits stay
-   within them (and are clipped again as a hard promise).
+   within them (and are clipped again as a hard promise). With ``robot.commander: drake``
+   the timed path is then slowed as a whole, if need be, until the grasp frame's twist at
+   every control tick is within the saturation rule's Cartesian limits (0.5 m/s, 1.74 rad/s;
+   ``twist_limit_factor``): the limits the twist methods get from that commander.
 
 The trajectory is sent as ``desired_state`` directly (no differential IK: that would not
 follow the planned, collision-checked joint path), with ``commanded_velocity`` its
@@ -85,7 +88,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from dct_drake import models, safety
 from dct_drake.methods.common import MAX_JOINT_ACCELERATION
 from dct_drake.obstacles import is_moving
-from dct_drake.saturation import saturate_twist
+from dct_drake.saturation import saturate_twist, twist_scale
 from dct_drake.systems.sensing import vector_to_pose
 from dct_drake.poses import rotation_matrix_from_vector
 from dct_drake.systems.baselines import pose_error_twist
@@ -253,6 +256,15 @@ class GlobalPlanner:
         self._plant.SetPositions(self._plant_context, q)
         return self._frame_E.CalcPoseInWorld(self._plant_context)
 
+    def grasp_twist(self, q, v):
+        """V_WE = [w; v] (rad/s, m/s, world) of the grasp frame at configuration q moving at
+        joint velocities v."""
+        self._plant.SetPositions(self._plant_context, q)
+        J = self._plant.CalcJacobianSpatialVelocity(
+            self._plant_context, JacobianWrtVariable.kV, self._frame_E, np.zeros(3),
+            self._plant.world_frame(), self._plant.world_frame())
+        return J @ v
+
     @staticmethod
     def via_poses(X_WStart, X_WGoal):
         """Candidate via poses with their fraction of the way from start to goal.
@@ -377,6 +389,33 @@ class MinJerkPath:
         return min_jerk_state(self._waypoints, self._durations, t)
 
 
+class StretchedPath:
+    """``path`` (``state(t)``, ``end_time()``) run ``factor`` (>= 1) times slower: the same
+    joint path, every joint velocity divided by ``factor``."""
+
+    def __init__(self, path, factor):
+        self._path = path
+        self._factor = float(factor)
+
+    def end_time(self):
+        return self._factor * self._path.end_time()
+
+    def state(self, t):
+        q, v = self._path.state(t / self._factor)
+        return q, v / self._factor
+
+
+def twist_limit_factor(path, grasp_twist, *, period_s):
+    """How many times slower (>= 1) ``path`` must run for the grasp frame's twist
+    (``grasp_twist(q, v)``), sampled every ``period_s`` along it, to keep within the
+    saturation rule's Cartesian limits (``saturation.twist_scale``: 0.5 m/s, 1.74 rad/s). The
+    twist is linear in the joint velocities, so slowing by the factor brings the fastest
+    sample to its limit."""
+    times = np.linspace(0.0, path.end_time(), int(np.ceil(path.end_time() / period_s)) + 1)
+    scale = min(twist_scale(grasp_twist(*path.state(t))) for t in times)
+    return 1.0 / scale
+
+
 @dataclass(frozen=True)
 class _PlanState:
     """What the controller is doing: holding at ``q_hold`` until ``t_exec``, then running
@@ -467,6 +506,7 @@ class GlobalPlanController(LeafSystem):
     (``safety.governed_step``): without it the arm, lagging its command, overshot the cap by
     1.2 % in the fault matrix. ``safety_counts`` reports the ticks it slowed.
 
+    ``limit_twist``: each path slowed for the Cartesian limits (``twist_limit_factor``).
     ``charged_planning_time_s`` replaces the planner's charge (``PlanningWork.charged_s``) by
     a fixed time per plan. ``planning_times_s`` (the measured wall-clock times) and
     ``failed_plans`` collect the measured time of every plan and the failures (diagnostics
@@ -475,8 +515,9 @@ class GlobalPlanController(LeafSystem):
 
     def __init__(self, *, planner, period_s, max_joint_speed, position_limits,
                  charged_planning_time_s=None, plant=None, tracking_model=None,
-                 servo_gain=8.0, replan_hold_s=0.1):
+                 servo_gain=8.0, replan_hold_s=0.1, limit_twist=False):
         super().__init__()
+        self._limit_twist = bool(limit_twist)
         self._servo_gain = float(servo_gain)
         self._replan_hold_s = float(replan_hold_s)
         self._planner = planner
@@ -564,7 +605,14 @@ class GlobalPlanController(LeafSystem):
                    else float(self._charged))
         if waypoints is None:
             return None, charged
-        return MinJerkPath(waypoints, self._cap), charged
+        return self._timed(MinJerkPath(waypoints, self._cap)), charged
+
+    def _timed(self, path):
+        """``path``, slowed for the Cartesian limits when ``limit_twist`` (a path, or None)."""
+        if path is None or not self._limit_twist:
+            return path
+        factor = twist_limit_factor(path, self._planner.grasp_twist, period_s=self._period)
+        return StretchedPath(path, factor) if factor > 1.0 else path
 
     def _update(self, context, state):
         t = context.get_time()
@@ -731,6 +779,7 @@ def make_plan_controller_diagram(inputs, *, name, controller_class, planner):
             tracking_model=tracking_model(inputs),
             servo_gain=scenario.baselines.global_plan_servo_gain,
             replan_hold_s=scenario.baselines.global_plan_replan_hold_s,
+            limit_twist=scenario.robot.commander == "drake",
         ),
     )
     builder.ExportInput(controller.GetInputPort("X_WGoal"), "X_WGoal")

@@ -201,6 +201,7 @@ class OptimizedPlanController(GlobalPlanController):
 
     def make_plan(self, q_start, X_WAim):
         path, evaluations = self._planner.plan_trajectory(q_start, X_WAim, self._cap)
+        path = self._timed(path)
         charged = CHARGE_PER_PLAN_S + CHARGE_PER_EVALUATION_S * evaluations
         self.evaluations.append(evaluations)
         self.charged_times_s.append(charged)
