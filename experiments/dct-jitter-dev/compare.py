@@ -4,8 +4,8 @@ and the tracking error (mm). Each ``--set LABEL CSV [CSV ...]`` names a set of b
 ``results.csv`` files; a row's commander is read from its ``variant`` column
 (``commander=...``), else from the file's name (``results_legacy.csv``).
 
-    python experiments/dct-jitter-dev/compare.py --methods dct,dct-keypoint \
-      --set "as before" experiments/commander-retuned-dev/learned_keypoints/results_{legacy,drake}.csv \
+    python experiments/dct-jitter-dev/compare.py --methods dct,dct-keypoint --set "as before" \
+      experiments/commander-retuned-dev/learned_keypoints/results_{legacy,drake}.csv \
       --set "no feed-forward" experiments/dct-jitter-dev/results_learned_keypoints.csv
 """
 
