@@ -2,7 +2,10 @@
 controller-caused band exits, and medians over the successes of the settling time, the PE
 and the tracking error (mm). Each ``--set LABEL CSV [CSV ...]`` names a set of bench
 ``results.csv`` files; a row's commander is read from its ``variant`` column
-(``commander=...``), else from the file's name (``results_legacy.csv``).
+(``commander=...``), else from the file's name (``results_legacy.csv``). ``--safety STORE
+...`` adds, per method of those bench stores, the commander's stops per trial (ticks its
+solver found no solution) and the largest measured joint speed over its cap (with the
+samples more than 1 % over it).
 
     python experiments/dct-jitter-dev/compare.py --methods dct,dct-keypoint --set "as before" \
       experiments/commander-retuned-dev/learned_keypoints/results_{legacy,drake}.csv \
@@ -11,8 +14,10 @@ and the tracking error (mm). Each ``--set LABEL CSV [CSV ...]`` names a set of b
 
 import argparse
 import csv
+import json
 import re
 import statistics
+from pathlib import Path
 
 
 def rows(path, methods):
@@ -30,6 +35,7 @@ def main():
     parser.add_argument("--set", nargs="+", action="append", required=True,
                         metavar=("LABEL", "CSV"))
     parser.add_argument("--methods", default="", help="comma-separated (default: all)")
+    parser.add_argument("--safety", nargs="+", default=[], metavar="STORE")
     args = parser.parse_args()
     methods = [m for m in args.methods.split(",") if m]
     cells = {}
@@ -52,6 +58,24 @@ def main():
         print(f"| {key[0]} | {key[1]} | `{key[2]}` | {len(ok)}/{len(trials)} | {exits} | "
               f"{median('duration_s')} | {median('position_error_mm')} | "
               f"{median('tracking_error_mm')} |")
+    if args.safety:
+        safety_table(args.safety)
+
+
+def safety_table(stores):
+    by_method = {}
+    for store in stores:
+        for path in sorted(Path(store).glob("trials/*/*/*.json")):
+            record = json.loads(path.read_text())
+            by_method.setdefault(record["method"], []).append(record["safety"])
+    print()
+    print("| method | trials | stops/trial | max speed/cap (samples > 1 %) |")
+    print("|---|---:|---:|---:|")
+    for method, records in sorted(by_method.items()):
+        stops = statistics.mean((r["ticks"] or {}).get("solver_failure", 0) for r in records)
+        over = max(r["max_measured_speed_over_cap"] for r in records)
+        violations = sum(r["measured_cap_violations"] for r in records)
+        print(f"| `{method}` | {len(records)} | {stops:.1f} | {over:.3f} ({violations}) |")
 
 
 if __name__ == "__main__":
