@@ -26,7 +26,7 @@ def rows(path, methods):
             if methods and row["method"] not in methods:
                 continue
             commander = re.search(r"commander=(\w+)", row.get("variant") or "") or re.search(
-                r"results_(\w+)\.csv", path)
+                r"results_(legacy|drake)", path)
             yield commander.group(1), row
 
 
