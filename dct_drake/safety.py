@@ -35,6 +35,7 @@ is the reference design; per control tick:
 
 import dataclasses as dc
 import enum
+import math
 
 import numpy as np
 
@@ -71,6 +72,19 @@ class SafetyReason(enum.IntEnum):
 NUM_REASONS = len(SafetyReason)
 
 
+def _clip(x, lo, hi):
+    """``float(np.clip(x, lo, hi))`` for an x that is not NaN, without numpy's overhead on a
+    scalar (microseconds a call). x first: like numpy's, it returns x itself at a bound, so
+    -0.0 stays -0.0 at lo = 0."""
+    return float(min(max(x, lo), hi))
+
+
+def _norm(x):
+    """``np.linalg.norm(x)`` of a vector, as it computes it (the square root of ``x.dot(x)``),
+    without its wrapper."""
+    return math.sqrt(x.dot(x))
+
+
 @dc.dataclass(frozen=True, kw_only=True)
 class ObstacleSlowdown:
     """Speed and separation monitoring for moving obstacles (the idea of ISO/TS 15066): the
@@ -90,13 +104,13 @@ def obstacle_speed_scale(distance, n_W, v_WE, params):
     normal ``n_W`` (obstacle -> robot): 1 when farther than ``slowdown_m`` or when moving away
     from it (so the arm can always back off), linear down to ``min_scale`` at ``stop_m``. The
     gripper's velocity stands in for the closest point's (an approximation for arm links)."""
-    if not np.isfinite(distance) or distance >= params.slowdown_m:
+    if not math.isfinite(distance) or distance >= params.slowdown_m:
         return 1.0
     toward = -float(np.asarray(n_W, dtype=float) @ np.asarray(v_WE, dtype=float))
     if not toward > 0.0:
         return 1.0
     ramp = (distance - params.stop_m) / (params.slowdown_m - params.stop_m)
-    return float(np.clip(ramp, params.min_scale, 1.0))
+    return _clip(ramp, params.min_scale, 1.0)
 
 
 @dc.dataclass(frozen=True, kw_only=True)
@@ -165,20 +179,25 @@ def singularity_scale(condition, condition_next, params):
     condition number ``condition`` to one with ``condition_next``: 1 when moving away from the
     singularity (``condition_next <= condition``) or below the slowdown threshold, linear down
     to 0 at the stop threshold, 0 above it."""
-    if not np.isfinite(condition):
+    if not math.isfinite(condition):
         return 0.0
-    if np.isfinite(condition_next) and condition_next <= condition:
+    if math.isfinite(condition_next) and condition_next <= condition:
         return 1.0
     lo, hi = params.condition_slowdown, params.condition_stop
-    return float(np.clip((hi - condition) / (hi - lo), 0.0, 1.0))
+    return _clip((hi - condition) / (hi - lo), 0.0, 1.0)
 
 
 def jacobian_condition(J):
     """sigma_max / sigma_min of J (inf when rank deficient or not finite)."""
-    if not np.all(np.isfinite(J)):
+    if not np.isfinite(J).all():
         return np.inf
     s = np.linalg.svd(J, compute_uv=False)
-    return np.inf if s[-1] <= 1e-12 * s[0] else float(s[0] / s[-1])
+    largest, smallest = float(s[0]), float(s[-1])
+    return np.inf if smallest <= 1e-12 * largest else largest / smallest
+
+
+_DOWN = np.array([0.0, 0.0, -1.0])
+"""The table's outward normal (the workspace's lower boundary)."""
 
 
 def workspace_guard(p_WE, V_WE, workspace):
@@ -189,8 +208,8 @@ def workspace_guard(p_WE, V_WE, workspace):
     v = V[3:]
     cut = False
     r = p_WE - workspace.p_WShoulder
-    distance = np.linalg.norm(r)
-    boundaries = [(np.array([0.0, 0.0, -1.0]), p_WE[2] - workspace.z_min_m)]
+    distance = _norm(r)
+    boundaries = [(_DOWN, p_WE[2] - workspace.z_min_m)]
     if distance > 1e-9:
         boundaries.append((r / distance, workspace.max_reach_m - distance))
     for n_out, d in boundaries:
@@ -206,18 +225,16 @@ def workspace_guard(p_WE, V_WE, workspace):
 def goal_in_workspace(p_WGoal, workspace):
     """Whether a goal position can be reached without leaving the workspace."""
     p = np.asarray(p_WGoal, dtype=float)
-    if not np.all(np.isfinite(p)):
+    if not np.isfinite(p).all():
         return False
-    return bool(
-        p[2] >= workspace.z_min_m
-        and np.linalg.norm(p - workspace.p_WShoulder) <= workspace.max_reach_m
-    )
+    return bool(p[2] >= workspace.z_min_m
+                and _norm(p - workspace.p_WShoulder) <= workspace.max_reach_m)
 
 
 def acceleration_fraction(step, dt, max_joint_acceleration):
     """The largest fraction in [0, 1] of the velocity step that keeps every joint's
     acceleration within the bound (one factor for all joints: the direction is kept)."""
-    largest = float(np.max(np.abs(step), initial=0.0))
+    largest = float(np.abs(step).max(initial=0.0))
     limit = max_joint_acceleration * dt
     return 1.0 if largest <= limit else limit / largest
 
@@ -328,7 +345,7 @@ def governor_needed(*, e0, v_measured, v_new, cap, model):
     spares the prediction at moderate speeds; ``tests/test_safety.py`` checks on random
     states that it never skips a step the governor would shorten."""
     error = np.abs(v_new - v_measured).max() + model.kp / model.kd * np.abs(e0).max()
-    return bool(np.any(np.abs(v_new) + 3.0 * error > model.cap_fraction * cap))
+    return bool((np.abs(v_new) + 3.0 * error > model.cap_fraction * cap).any())
 
 
 def tracking_transition(M, model):
@@ -381,7 +398,7 @@ class GovernorPrediction:
         with np.errstate(divide="ignore", invalid="ignore"):
             up = np.where(d > 0, (cap - c) / d, np.inf)
             down = np.where(d < 0, (-cap - c) / d, np.inf)
-        return float(np.clip(min(1.0, up.min(), down.min()), 0.0, 1.0))
+        return _clip(min(1.0, up.min(), down.min()), 0.0, 1.0)
 
 
 def governor_prediction(*, Phi, num_samples, e0, v_measured, v_prev):

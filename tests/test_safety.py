@@ -67,6 +67,22 @@ def test_singularity_scale_follows_servo_thresholds_only_toward_the_singularity(
     assert safety.singularity_scale(np.inf, 40.0, p) == 0.0
 
 
+def test_scalar_helpers_give_numpys_numbers_to_the_bit():
+    """``_clip`` and ``_norm`` stand in for np.clip and np.linalg.norm in the commander's
+    tick: the same numbers, the sign of a zero included (the committed trials rely on it)."""
+    values = [-np.inf, -2.0, -1e-300, -0.0, 0.0, 1e-300, 0.3, 1.0 - 1e-16, 1.0, 1.5, np.inf]
+    for lo, hi in [(0.0, 1.0), (0.2, 1.0), (-1.0, 0.0)]:
+        for x in values:
+            expected = float(np.clip(x, lo, hi))
+            got = safety._clip(x, lo, hi)
+            assert (got, math.copysign(1.0, got)) == (expected, math.copysign(1.0, expected))
+            assert type(got) is float
+    rng = np.random.default_rng(0)
+    for _ in range(1000):
+        x = rng.standard_normal(3) * 10.0 ** rng.integers(-6, 6)
+        assert safety._norm(x) == np.linalg.norm(x)
+
+
 def test_jacobian_condition():
     J = np.diag([1.0, 2.0, 4.0])
     assert safety.jacobian_condition(J) == pytest.approx(4.0)

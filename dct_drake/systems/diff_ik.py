@@ -99,6 +99,8 @@ class SafetyLayerCommander(LeafSystem):
         )
         self._plant = plant
         self._frame_E = frame_E
+        self._frame_W = plant.world_frame()
+        self._p_EoEo_E = np.zeros(3)
         self._plant_scratch = declare_scratch_plant_context(self, plant)
         nq = plant.num_positions(model_instance)
         if plant.num_positions() != nq or plant.num_velocities() != nq:
@@ -121,6 +123,7 @@ class SafetyLayerCommander(LeafSystem):
             workspace=workspace,
         )
         self._cap = self._safety.max_joint_speed
+        self._negative_cap = -self._cap
         self._tracking = tracking_model
         self._V_port = self.DeclareVectorInputPort("V_WE_desired", 6)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
@@ -166,13 +169,8 @@ class SafetyLayerCommander(LeafSystem):
         """J_WE at q; leaves ``plant_context`` (scratch) at q."""
         self._plant.SetPositions(plant_context, q)
         return self._plant.CalcJacobianSpatialVelocity(
-            plant_context,
-            JacobianWrtVariable.kV,
-            self._frame_E,
-            np.zeros(3),
-            self._plant.world_frame(),
-            self._plant.world_frame(),
-        )
+            plant_context, JacobianWrtVariable.kV, self._frame_E, self._p_EoEo_E, self._frame_W,
+            self._frame_W)
 
     def _update(self, context, discrete_state):
         S = safety.SafetyReason
@@ -200,19 +198,23 @@ class SafetyLayerCommander(LeafSystem):
             flags[S.TARGET_LOST] = scale < 1.0
             v_target = scale * v_target
         step, beta = self._bounded_step(v_prev, v_target, flags)
+        # The acceleration bound's fraction of the step taken: beta (1 after a solver failure,
+        # which the flag leaves out), unless the governor changes the step.
+        fraction = beta
         if self._tracking is not None and step.any():
             prediction = self._governor_prediction(context, q, v_prev, v_prev + beta * step)
             if prediction is not None:
                 step, beta, _ = safety.governed_step(
                     prediction, v_target, lambda v: self._bounded_step(v_prev, v, flags),
                     self._tracking.cap_fraction * self._cap)
+                fraction = safety.acceleration_fraction(
+                    step, self._period, self._safety.max_joint_acceleration)
                 # Counted whenever the screen calls for the prediction, slowed or not.
                 flags[S.TRACKING_GOVERNOR] = True
-        flags[S.ACCELERATION] = not flags[S.SOLVER_FAILURE] and safety.acceleration_fraction(
-            step, self._period, self._safety.max_joint_acceleration) < 1.0
+        flags[S.ACCELERATION] = not flags[S.SOLVER_FAILURE] and fraction < 1.0
         v = v_prev + beta * step
         # Hard promises: the cap, and no position limit crossed within the tick.
-        v = np.minimum(np.maximum(v, -self._cap), self._cap)
+        v = np.minimum(np.maximum(v, self._negative_cap), self._cap)
         with np.errstate(invalid="ignore"):
             v = np.minimum(np.maximum(v, (self._lower - q) / window), (self._upper - q) / window)
         if not np.isfinite(v).all():

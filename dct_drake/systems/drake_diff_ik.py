@@ -299,7 +299,7 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         margin = self._safety.position_margin_rad
         up = np.minimum(np.maximum((self._upper - q) / margin, 0.0), 1.0)
         down = np.minimum(np.maximum((q - self._lower) / margin, 0.0), 1.0)
-        return -self._cap * down, self._cap * up, down < 1.0, up < 1.0
+        return self._negative_cap * down, self._cap * up, down < 1.0, up < 1.0
 
     def _target(self, context, plant_context, q, v_prev, V_WE, flags):
         S = safety.SafetyReason
