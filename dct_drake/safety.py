@@ -85,6 +85,12 @@ def _norm(x):
     return math.sqrt(x.dot(x))
 
 
+def all_finite(*vectors):
+    """Whether every number of some small vectors is finite: ``np.isfinite(v).all()`` of
+    each, in plain Python (numpy's reduction costs more than a loop over 7 numbers)."""
+    return all(all(map(math.isfinite, v.tolist())) for v in vectors)
+
+
 @dc.dataclass(frozen=True, kw_only=True)
 class ObstacleSlowdown:
     """Speed and separation monitoring for moving obstacles (the idea of ISO/TS 15066): the
@@ -214,19 +220,19 @@ def workspace_guard(p_WE, V_WE, workspace):
         boundaries.append((r / distance, workspace.max_reach_m - distance))
     for n_out, d in boundaries:
         allowed = workspace.barrier_rate * d
-        toward = float(v @ n_out)
+        toward = float(v.dot(n_out))
         if toward > allowed:
             v = v - (toward - allowed) * n_out
             cut = True
-    V[3:] = v
+    if cut:
+        V[3:] = v
     return V, cut
 
 
 def goal_in_workspace(p_WGoal, workspace):
     """Whether a goal position can be reached without leaving the workspace."""
     p = np.asarray(p_WGoal, dtype=float)
-    if not np.isfinite(p).all():
-        return False
+    # No finiteness check needed: a NaN or infinite coordinate fails one of the comparisons.
     return bool(p[2] >= workspace.z_min_m
                 and _norm(p - workspace.p_WShoulder) <= workspace.max_reach_m)
 
@@ -324,7 +330,7 @@ def screened_prediction(model, *, plant, plant_context, q_desired, x_measured, v
     when the model has them, else the implicit PD step at the plant's M(q) (``plant_context``
     is scratch)."""
     x = np.asarray(x_measured)
-    if not np.isfinite(x).all():
+    if not all_finite(x):
         return None
     n = len(q_desired)
     q_measured, v_measured = x[:n], x[n:]

@@ -270,10 +270,10 @@ def test_the_drake_commanders_joint_bounds_are_the_safety_layers():
         if rng.uniform() < 0.5:  # near a limit, inside the margin
             j = rng.choice(np.flatnonzero(finite))
             q[j] = upper[j] - rng.uniform(0.0, 0.12)
-        fast = commander._joint_velocity_bounds(q)
+        (v_hi, v_lo), (near_hi, near_lo) = commander._joint_velocity_bounds(q)
         reference = safety.joint_velocity_bounds(q, commander.safety_params)
-        for a, b in zip(fast, reference):
-            np.testing.assert_array_equal(a, b)
+        for a, b in zip((v_lo, v_hi, near_lo, near_hi), reference):
+            assert a.tobytes() == b.tobytes()  # to the bit, the sign of a zero included
 
 
 def _series_digest(series):

@@ -81,6 +81,10 @@ def test_scalar_helpers_give_numpys_numbers_to_the_bit():
     for _ in range(1000):
         x = rng.standard_normal(3) * 10.0 ** rng.integers(-6, 6)
         assert safety._norm(x) == np.linalg.norm(x)
+    for bad in (np.nan, np.inf, -np.inf):
+        x = np.zeros(7)
+        x[3] = bad
+        assert not safety.all_finite(np.zeros(6), x) and safety.all_finite(np.zeros(6), x[:3])
 
 
 def test_jacobian_condition():

@@ -176,7 +176,7 @@ class SafetyLayerCommander(LeafSystem):
         S = safety.SafetyReason
         q_prev = context.get_discrete_state(self._q_index).get_value()
         v_prev = context.get_discrete_state(self._v_index).get_value()
-        q, window = self._commanded_configuration(context, q_prev, v_prev)
+        q, q_fed, window = self._commanded_configuration(context, q_prev, v_prev)
         flags = np.zeros(safety.NUM_REASONS)
         if self._goal_port.HasValue(context):
             p_WGoal = self._goal_port.Eval(context).translation()
@@ -202,7 +202,8 @@ class SafetyLayerCommander(LeafSystem):
         # which the flag leaves out), unless the governor changes the step.
         fraction = beta
         if self._tracking is not None and step.any():
-            prediction = self._governor_prediction(context, q, v_prev, v_prev + beta * step)
+            prediction = self._governor_prediction(
+                context, plant_context, q_fed, v_prev, v_prev + beta * step)
             if prediction is not None:
                 step, beta, _ = safety.governed_step(
                     prediction, v_target, lambda v: self._bounded_step(v_prev, v, flags),
@@ -217,7 +218,7 @@ class SafetyLayerCommander(LeafSystem):
         v = np.minimum(np.maximum(v, self._negative_cap), self._cap)
         with np.errstate(invalid="ignore"):
             v = np.minimum(np.maximum(v, (self._lower - q) / window), (self._upper - q) / window)
-        if not np.isfinite(v).all():
+        if not safety.all_finite(v):
             v = np.zeros(self._nq)
         counts = context.get_discrete_state(self._counts_index).get_value()
         discrete_state.set_value(self._q_index, q)
@@ -226,23 +227,24 @@ class SafetyLayerCommander(LeafSystem):
         discrete_state.set_value(self._counts_index, counts + flags)
 
     def _commanded_configuration(self, context, q_prev, v_prev):
-        """``(q_k, window)``: the configuration the new command starts from and the time
-        (s) the interpolator integrates it before the next tick. From ``desired_state`` when
-        connected: the interpolator's q_d, plus its sample simultaneous with this tick (still
-        on v_{k-1}); its samples and the ticks do not fall together at every tick, so an
-        integral of our own drifts from q_d (up to 10 mrad over 10 s). Otherwise
-        q_{k-1} + period v_{k-1}. Clamped to the position limits."""
+        """``(q_k, q_fed, window)``: the configuration the new command starts from, the one
+        the arm is fed, and the time (s) the interpolator integrates the command before the
+        next tick. From ``desired_state`` when connected: q_fed is the interpolator's q_d as
+        read, q_k that plus its sample simultaneous with this tick (still on v_{k-1}); its
+        samples and the ticks do not fall together at every tick, so an integral of our own
+        drifts from q_d (up to 10 mrad over 10 s). Otherwise q_k = q_fed =
+        q_{k-1} + period v_{k-1}. q_k is clamped to the position limits."""
         if self._desired_port.HasValue(context):
-            q = self._desired_port.Eval(context)[: self._nq]
+            q_fed = self._desired_port.Eval(context)[: self._nq]
             pending, m = interpolator_samples(
                 context.get_time(), period_s=self._period, time_step=self._interpolator_step)
-            if pending:
-                q = q + self._interpolator_step * v_prev
+            q = q_fed + self._interpolator_step * v_prev if pending else q_fed
             window = self._period if m is None else m * self._interpolator_step
         else:
-            q, window = q_prev + self._period * v_prev, self._period
+            q, q_fed, window = q_prev + self._period * v_prev, None, self._period
         # np.minimum/np.maximum: np.clip's numbers in fewer calls (a tick is ~30 of them).
-        return np.minimum(np.maximum(q, self._lower), self._upper), window
+        q = np.minimum(np.maximum(q, self._lower), self._upper)
+        return q, q if q_fed is None else q_fed, window
 
     def _target(self, context, plant_context, q, v_prev, V_WE, flags):
         """``(v, J_WE)``: the joint velocity for the twist V_WE at the commanded configuration
@@ -261,17 +263,16 @@ class SafetyLayerCommander(LeafSystem):
         )
         return step, beta
 
-    def _governor_prediction(self, context, q, v_prev, v_new):
-        """The tracking governor's prediction, or None when the screen says the cap is out
-        of reach (or the measured state is not finite)."""
-        if self._desired_port.HasValue(context):
-            # The interpolator's state as read, without the sample simultaneous with this
-            # tick that q_k adds: the governor's arm model starts from that state.
-            q = self._desired_port.Eval(context)[: self._nq]
+    def _governor_prediction(self, context, plant_context, q_fed, v_prev, v_new):
+        """The tracking governor's prediction from the configuration the arm is fed (the
+        interpolator's q_d as read, without the sample simultaneous with this tick that q_k
+        adds: the governor's arm model starts from that state), or None when the screen says
+        the cap is out of reach (or the measured state is not finite). ``plant_context`` is
+        scratch."""
         return safety.screened_prediction(
-            self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
-            q_desired=q, x_measured=self._state_port.Eval(context), v_prev=v_prev,
-            v_new=v_new, cap=self._cap)
+            self._tracking, plant=self._plant, plant_context=plant_context, q_desired=q_fed,
+            x_measured=self._state_port.Eval(context), v_prev=v_prev, v_new=v_new,
+            cap=self._cap)
 
 
 class DifferentialIkCommander(SafetyLayerCommander):

@@ -228,6 +228,11 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         if nominal_q is not None:
             q_model[self._arm_indices] = np.asarray(nominal_q, dtype=float)
         self._q_model = q_model
+        # The joint velocity box's two sides as rows (toward the upper limits, toward the
+        # lower): distance to the limit sign * q + offset, and the cap with its sign.
+        self._limit_sign = np.array([[-1.0] * self._nq, [1.0] * self._nq])
+        self._limit_offset = np.array([self._upper, -self._lower])
+        self._limit_cap = np.array([self._cap, self._negative_cap])
         active = np.zeros(model_plant.num_positions(), dtype=bool)
         active[self._arm_indices] = True
         ws = self._safety.workspace
@@ -294,17 +299,18 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         return q_full
 
     def _joint_velocity_bounds(self, q):
-        """``safety.joint_velocity_bounds`` at a finite q, in fewer numpy calls (the same
-        numbers: (inf - q) / margin clips to 1 for a continuous joint)."""
-        margin = self._safety.position_margin_rad
-        up = np.minimum(np.maximum((self._upper - q) / margin, 0.0), 1.0)
-        down = np.minimum(np.maximum((q - self._lower) / margin, 0.0), 1.0)
-        return self._negative_cap * down, self._cap * up, down < 1.0, up < 1.0
+        """``(bounds, ramped)``: ``safety.joint_velocity_bounds`` at a finite q as two rows,
+        ``[v_hi, v_lo]`` and ``[in_margin_hi, in_margin_lo]``, in fewer numpy calls (the same
+        numbers: -q + upper is upper - q to the bit, and (inf - q) / margin clips to 1 for a
+        continuous joint)."""
+        distance = self._limit_sign * q + self._limit_offset
+        ramp = np.minimum(np.maximum(distance / self._safety.position_margin_rad, 0.0), 1.0)
+        return self._limit_cap * ramp, ramp < 1.0
 
     def _target(self, context, plant_context, q, v_prev, V_WE, flags):
         S = safety.SafetyReason
         J = self._jacobian(plant_context, q)
-        if not (np.isfinite(V_WE).all() and np.isfinite(q).all()):
+        if not safety.all_finite(V_WE, q):
             flags[S.STALE_INPUT] = 1
             return np.zeros(self._nq), J
         p_WE = self._frame_E.CalcPoseInWorld(plant_context).translation()
@@ -312,14 +318,16 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         flags[S.WORKSPACE] = cut
         scratch = self._solver_scratch.Eval(context)
         v = np.array(scratch.solve(self._model_positions(context, q), V_guarded))
-        if not v.any() and V_guarded.any() or not np.isfinite(v).all():
+        if not v.any() and V_guarded.any() or not safety.all_finite(v):
             # Drake returns exact zeros when OSQP finds no solution.
             flags[S.SOLVER_FAILURE] = 1
             return np.zeros(self._nq), J
         # OSQP meets its bounds to its tolerance; the bounds are a hard promise.
-        v_lo, v_hi, near_lo, near_hi = self._joint_velocity_bounds(q)
-        v = np.minimum(np.maximum(v, v_lo), v_hi)
-        flags[S.JOINT_LIMIT] = bool(((near_lo & (v < 0)) | (near_hi & (v > 0))).any())
+        bounds, ramped = self._joint_velocity_bounds(q)
+        v = np.minimum(np.maximum(v, bounds[1]), bounds[0])
+        # A joint inside a margin moving toward that limit (sign * v < 0: v > 0 in the upper
+        # row, v < 0 in the lower).
+        flags[S.JOINT_LIMIT] = bool((ramped & (self._limit_sign * v < 0)).any())
         if v.any():
             condition = safety.jacobian_condition(J)
             condition_next = condition
