@@ -198,22 +198,22 @@ class SafetyLayerCommander(LeafSystem):
             flags[S.TARGET_LOST] = scale < 1.0
             v_target = scale * v_target
         step, beta = self._bounded_step(v_prev, v_target, flags)
+        v = v_prev + beta * step
         # The acceleration bound's fraction of the step taken: beta (1 after a solver failure,
         # which the flag leaves out), unless the governor changes the step.
         fraction = beta
         if self._tracking is not None and step.any():
-            prediction = self._governor_prediction(
-                context, plant_context, q_fed, v_prev, v_prev + beta * step)
+            prediction = self._governor_prediction(context, plant_context, q_fed, v_prev, v)
             if prediction is not None:
                 step, beta, _ = safety.governed_step(
                     prediction, v_target, lambda v: self._bounded_step(v_prev, v, flags),
                     self._tracking.cap_fraction * self._cap)
+                v = v_prev + beta * step
                 fraction = safety.acceleration_fraction(
                     step, self._period, self._safety.max_joint_acceleration)
                 # Counted whenever the screen calls for the prediction, slowed or not.
                 flags[S.TRACKING_GOVERNOR] = True
         flags[S.ACCELERATION] = not flags[S.SOLVER_FAILURE] and fraction < 1.0
-        v = v_prev + beta * step
         # Hard promises: the cap, and no position limit crossed within the tick.
         v = np.minimum(np.maximum(v, self._negative_cap), self._cap)
         with np.errstate(invalid="ignore"):
@@ -251,6 +251,21 @@ class SafetyLayerCommander(LeafSystem):
         q, before the step bounds (zeros for a halt, with its flag set in ``flags``), and
         J_WE at q (for the checks that follow). ``plant_context`` is scratch."""
         raise NotImplementedError
+
+    def _singularity_rule(self, plant_context, q, v, J, flags):
+        """v scaled by MoveIt Servo's singularity rule (flagged ``SINGULARITY_*``), from J_WE
+        at q and, above the slowdown threshold only (at or below it the rule's factor is 1
+        whatever comes next), the one at q + period v. ``plant_context`` is scratch."""
+        S = safety.SafetyReason
+        condition = safety.jacobian_condition(J)
+        condition_next = condition
+        if not condition <= self._safety.condition_slowdown:
+            condition_next = safety.jacobian_condition(
+                self._jacobian(plant_context, q + self._period * v))
+        scale = safety.singularity_scale(condition, condition_next, self._safety)
+        flags[S.SINGULARITY_STOP] = scale == 0.0
+        flags[S.SINGULARITY_SLOWDOWN] = 0.0 < scale < 1.0
+        return scale * v
 
     def _bounded_step(self, v_prev, v_target, flags):
         """The step to v_target and its fraction within the acceleration bound (1 after a
@@ -378,7 +393,7 @@ class DifferentialIkCommander(SafetyLayerCommander):
         step bounds; zeros, a halt, for a non-finite twist or no solution) and J_WE at q."""
         S = safety.SafetyReason
         J = self._jacobian(plant_context, q)
-        if not np.all(np.isfinite(V_WE)):
+        if not safety.all_finite(V_WE):
             flags[S.STALE_INPUT] = 1
             return np.zeros(self._nq), J
         p_WE = self._frame_E.CalcPoseInWorld(plant_context).translation()
@@ -399,18 +414,9 @@ class DifferentialIkCommander(SafetyLayerCommander):
                 return np.zeros(self._nq), J
         # The QP meets its bounds to solver tolerance; the bounds are a hard promise.
         v = np.clip(v, v_lo, v_hi)
-        flags[S.JOINT_LIMIT] = bool(np.any((near_lo & (v < 0)) | (near_hi & (v > 0))))
-        if np.any(v != 0.0):
-            condition = safety.jacobian_condition(J)
-            condition_next = condition
-            # At or below the slowdown threshold the rule's factor is 1 whatever comes next.
-            if not condition <= self._safety.condition_slowdown:
-                condition_next = safety.jacobian_condition(
-                    self._jacobian(plant_context, q + self._period * v))
-            scale = safety.singularity_scale(condition, condition_next, self._safety)
-            flags[S.SINGULARITY_STOP] = scale == 0.0
-            flags[S.SINGULARITY_SLOWDOWN] = 0.0 < scale < 1.0
-            v = scale * v
+        flags[S.JOINT_LIMIT] = bool(((near_lo & (v < 0)) | (near_hi & (v > 0))).any())
+        if v.any():
+            v = self._singularity_rule(plant_context, q, v, J, flags)
         return v, J
 
     def _solve(self, params, q, v_prev, J, V_WE, flags):
@@ -420,7 +426,7 @@ class DifferentialIkCommander(SafetyLayerCommander):
         v = np.asarray(result.joint_velocities).ravel()
         if (
             result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound
-            or not np.all(np.isfinite(v))
+            or not safety.all_finite(v)
         ):
             flags[safety.SafetyReason.SOLVER_FAILURE] = 1
             return None

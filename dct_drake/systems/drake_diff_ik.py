@@ -329,13 +329,5 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         # row, v < 0 in the lower).
         flags[S.JOINT_LIMIT] = bool((ramped & (self._limit_sign * v < 0)).any())
         if v.any():
-            condition = safety.jacobian_condition(J)
-            condition_next = condition
-            if not condition <= self._safety.condition_slowdown:
-                condition_next = safety.jacobian_condition(
-                    self._jacobian(plant_context, q + self._period * v))
-            scale = safety.singularity_scale(condition, condition_next, self._safety)
-            flags[S.SINGULARITY_STOP] = scale == 0.0
-            flags[S.SINGULARITY_SLOWDOWN] = 0.0 < scale < 1.0
-            v = scale * v
+            v = self._singularity_rule(plant_context, q, v, J, flags)
         return v, J
