@@ -99,6 +99,8 @@ class SafetyLayerCommander(LeafSystem):
         )
         self._plant = plant
         self._frame_E = frame_E
+        self._frame_W = plant.world_frame()
+        self._p_EoEo_E = np.zeros(3)
         self._plant_scratch = declare_scratch_plant_context(self, plant)
         nq = plant.num_positions(model_instance)
         if plant.num_positions() != nq or plant.num_velocities() != nq:
@@ -121,6 +123,7 @@ class SafetyLayerCommander(LeafSystem):
             workspace=workspace,
         )
         self._cap = self._safety.max_joint_speed
+        self._negative_cap = -self._cap
         self._tracking = tracking_model
         self._V_port = self.DeclareVectorInputPort("V_WE_desired", 6)
         self._state_port = self.DeclareVectorInputPort("robot_state", 2 * nq)
@@ -166,19 +169,14 @@ class SafetyLayerCommander(LeafSystem):
         """J_WE at q; leaves ``plant_context`` (scratch) at q."""
         self._plant.SetPositions(plant_context, q)
         return self._plant.CalcJacobianSpatialVelocity(
-            plant_context,
-            JacobianWrtVariable.kV,
-            self._frame_E,
-            np.zeros(3),
-            self._plant.world_frame(),
-            self._plant.world_frame(),
-        )
+            plant_context, JacobianWrtVariable.kV, self._frame_E, self._p_EoEo_E, self._frame_W,
+            self._frame_W)
 
     def _update(self, context, discrete_state):
         S = safety.SafetyReason
         q_prev = context.get_discrete_state(self._q_index).get_value()
         v_prev = context.get_discrete_state(self._v_index).get_value()
-        q, window = self._commanded_configuration(context, q_prev, v_prev)
+        q, q_fed, window = self._commanded_configuration(context, q_prev, v_prev)
         flags = np.zeros(safety.NUM_REASONS)
         if self._goal_port.HasValue(context):
             p_WGoal = self._goal_port.Eval(context).translation()
@@ -200,22 +198,27 @@ class SafetyLayerCommander(LeafSystem):
             flags[S.TARGET_LOST] = scale < 1.0
             v_target = scale * v_target
         step, beta = self._bounded_step(v_prev, v_target, flags)
+        v = v_prev + beta * step
+        # The acceleration bound's fraction of the step taken: beta (1 after a solver failure,
+        # which the flag leaves out), unless the governor changes the step.
+        fraction = beta
         if self._tracking is not None and step.any():
-            prediction = self._governor_prediction(context, q, v_prev, v_prev + beta * step)
+            prediction = self._governor_prediction(context, plant_context, q_fed, v_prev, v)
             if prediction is not None:
                 step, beta, _ = safety.governed_step(
                     prediction, v_target, lambda v: self._bounded_step(v_prev, v, flags),
                     self._tracking.cap_fraction * self._cap)
+                v = v_prev + beta * step
+                fraction = safety.acceleration_fraction(
+                    step, self._period, self._safety.max_joint_acceleration)
                 # Counted whenever the screen calls for the prediction, slowed or not.
                 flags[S.TRACKING_GOVERNOR] = True
-        flags[S.ACCELERATION] = not flags[S.SOLVER_FAILURE] and safety.acceleration_fraction(
-            step, self._period, self._safety.max_joint_acceleration) < 1.0
-        v = v_prev + beta * step
+        flags[S.ACCELERATION] = not flags[S.SOLVER_FAILURE] and fraction < 1.0
         # Hard promises: the cap, and no position limit crossed within the tick.
-        v = np.minimum(np.maximum(v, -self._cap), self._cap)
+        v = np.minimum(np.maximum(v, self._negative_cap), self._cap)
         with np.errstate(invalid="ignore"):
             v = np.minimum(np.maximum(v, (self._lower - q) / window), (self._upper - q) / window)
-        if not np.isfinite(v).all():
+        if not safety.all_finite(v):
             v = np.zeros(self._nq)
         counts = context.get_discrete_state(self._counts_index).get_value()
         discrete_state.set_value(self._q_index, q)
@@ -224,29 +227,45 @@ class SafetyLayerCommander(LeafSystem):
         discrete_state.set_value(self._counts_index, counts + flags)
 
     def _commanded_configuration(self, context, q_prev, v_prev):
-        """``(q_k, window)``: the configuration the new command starts from and the time
-        (s) the interpolator integrates it before the next tick. From ``desired_state`` when
-        connected: the interpolator's q_d, plus its sample simultaneous with this tick (still
-        on v_{k-1}); its samples and the ticks do not fall together at every tick, so an
-        integral of our own drifts from q_d (up to 10 mrad over 10 s). Otherwise
-        q_{k-1} + period v_{k-1}. Clamped to the position limits."""
+        """``(q_k, q_fed, window)``: the configuration the new command starts from, the one
+        the arm is fed, and the time (s) the interpolator integrates the command before the
+        next tick. From ``desired_state`` when connected: q_fed is the interpolator's q_d as
+        read, q_k that plus its sample simultaneous with this tick (still on v_{k-1}); its
+        samples and the ticks do not fall together at every tick, so an integral of our own
+        drifts from q_d (up to 10 mrad over 10 s). Otherwise q_k = q_fed =
+        q_{k-1} + period v_{k-1}. q_k is clamped to the position limits."""
         if self._desired_port.HasValue(context):
-            q = self._desired_port.Eval(context)[: self._nq]
+            q_fed = self._desired_port.Eval(context)[: self._nq]
             pending, m = interpolator_samples(
                 context.get_time(), period_s=self._period, time_step=self._interpolator_step)
-            if pending:
-                q = q + self._interpolator_step * v_prev
+            q = q_fed + self._interpolator_step * v_prev if pending else q_fed
             window = self._period if m is None else m * self._interpolator_step
         else:
-            q, window = q_prev + self._period * v_prev, self._period
+            q, q_fed, window = q_prev + self._period * v_prev, None, self._period
         # np.minimum/np.maximum: np.clip's numbers in fewer calls (a tick is ~30 of them).
-        return np.minimum(np.maximum(q, self._lower), self._upper), window
+        q = np.minimum(np.maximum(q, self._lower), self._upper)
+        return q, q if q_fed is None else q_fed, window
 
     def _target(self, context, plant_context, q, v_prev, V_WE, flags):
         """``(v, J_WE)``: the joint velocity for the twist V_WE at the commanded configuration
         q, before the step bounds (zeros for a halt, with its flag set in ``flags``), and
         J_WE at q (for the checks that follow). ``plant_context`` is scratch."""
         raise NotImplementedError
+
+    def _singularity_rule(self, plant_context, q, v, J, flags):
+        """v scaled by MoveIt Servo's singularity rule (flagged ``SINGULARITY_*``), from J_WE
+        at q and, above the slowdown threshold only (at or below it the rule's factor is 1
+        whatever comes next), the one at q + period v. ``plant_context`` is scratch."""
+        S = safety.SafetyReason
+        condition = safety.jacobian_condition(J)
+        condition_next = condition
+        if not condition <= self._safety.condition_slowdown:
+            condition_next = safety.jacobian_condition(
+                self._jacobian(plant_context, q + self._period * v))
+        scale = safety.singularity_scale(condition, condition_next, self._safety)
+        flags[S.SINGULARITY_STOP] = scale == 0.0
+        flags[S.SINGULARITY_SLOWDOWN] = 0.0 < scale < 1.0
+        return scale * v
 
     def _bounded_step(self, v_prev, v_target, flags):
         """The step to v_target and its fraction within the acceleration bound (1 after a
@@ -259,17 +278,16 @@ class SafetyLayerCommander(LeafSystem):
         )
         return step, beta
 
-    def _governor_prediction(self, context, q, v_prev, v_new):
-        """The tracking governor's prediction, or None when the screen says the cap is out
-        of reach (or the measured state is not finite)."""
-        if self._desired_port.HasValue(context):
-            # The interpolator's state as read, without the sample simultaneous with this
-            # tick that q_k adds: the governor's arm model starts from that state.
-            q = self._desired_port.Eval(context)[: self._nq]
+    def _governor_prediction(self, context, plant_context, q_fed, v_prev, v_new):
+        """The tracking governor's prediction from the configuration the arm is fed (the
+        interpolator's q_d as read, without the sample simultaneous with this tick that q_k
+        adds: the governor's arm model starts from that state), or None when the screen says
+        the cap is out of reach (or the measured state is not finite). ``plant_context`` is
+        scratch."""
         return safety.screened_prediction(
-            self._tracking, plant=self._plant, plant_context=self._plant_scratch.Eval(context),
-            q_desired=q, x_measured=self._state_port.Eval(context), v_prev=v_prev,
-            v_new=v_new, cap=self._cap)
+            self._tracking, plant=self._plant, plant_context=plant_context, q_desired=q_fed,
+            x_measured=self._state_port.Eval(context), v_prev=v_prev, v_new=v_new,
+            cap=self._cap)
 
 
 class DifferentialIkCommander(SafetyLayerCommander):
@@ -375,7 +393,7 @@ class DifferentialIkCommander(SafetyLayerCommander):
         step bounds; zeros, a halt, for a non-finite twist or no solution) and J_WE at q."""
         S = safety.SafetyReason
         J = self._jacobian(plant_context, q)
-        if not np.all(np.isfinite(V_WE)):
+        if not safety.all_finite(V_WE):
             flags[S.STALE_INPUT] = 1
             return np.zeros(self._nq), J
         p_WE = self._frame_E.CalcPoseInWorld(plant_context).translation()
@@ -396,18 +414,9 @@ class DifferentialIkCommander(SafetyLayerCommander):
                 return np.zeros(self._nq), J
         # The QP meets its bounds to solver tolerance; the bounds are a hard promise.
         v = np.clip(v, v_lo, v_hi)
-        flags[S.JOINT_LIMIT] = bool(np.any((near_lo & (v < 0)) | (near_hi & (v > 0))))
-        if np.any(v != 0.0):
-            condition = safety.jacobian_condition(J)
-            condition_next = condition
-            # At or below the slowdown threshold the rule's factor is 1 whatever comes next.
-            if not condition <= self._safety.condition_slowdown:
-                condition_next = safety.jacobian_condition(
-                    self._jacobian(plant_context, q + self._period * v))
-            scale = safety.singularity_scale(condition, condition_next, self._safety)
-            flags[S.SINGULARITY_STOP] = scale == 0.0
-            flags[S.SINGULARITY_SLOWDOWN] = 0.0 < scale < 1.0
-            v = scale * v
+        flags[S.JOINT_LIMIT] = bool(((near_lo & (v < 0)) | (near_hi & (v > 0))).any())
+        if v.any():
+            v = self._singularity_rule(plant_context, q, v, J, flags)
         return v, J
 
     def _solve(self, params, q, v_prev, J, V_WE, flags):
@@ -417,7 +426,7 @@ class DifferentialIkCommander(SafetyLayerCommander):
         v = np.asarray(result.joint_velocities).ravel()
         if (
             result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound
-            or not np.all(np.isfinite(v))
+            or not safety.all_finite(v)
         ):
             flags[safety.SafetyReason.SOLVER_FAILURE] = 1
             return None
