@@ -91,11 +91,6 @@ def all_finite(*vectors):
     return all(all(map(math.isfinite, v.tolist())) for v in vectors)
 
 
-# np.linalg.svd's own gufunc for the singular values: the same LAPACK call without the
-# wrapper's checks and error state (~12 us of a commander tick); numpy 1 names it otherwise.
-_singular_values = getattr(np.linalg._umath_linalg, "svd", None)
-
-
 @dc.dataclass(frozen=True, kw_only=True)
 class ObstacleSlowdown:
     """Speed and separation monitoring for moving obstacles (the idea of ISO/TS 15066): the
@@ -202,13 +197,9 @@ def jacobian_condition(J):
     """sigma_max / sigma_min of J (inf when rank deficient or not finite)."""
     if not np.isfinite(J).all():
         return np.inf
-    if _singular_values is None:
-        s = np.linalg.svd(J, compute_uv=False)
-    else:
-        s = _singular_values(J, signature="d->d")
+    s = np.linalg.svd(J, compute_uv=False)
     largest, smallest = float(s[0]), float(s[-1])
-    # Not >, rather than <=: LAPACK's NaNs (no convergence; np.linalg.svd would raise) give inf.
-    return np.inf if not smallest > 1e-12 * largest else largest / smallest
+    return np.inf if smallest <= 1e-12 * largest else largest / smallest
 
 
 _DOWN = np.array([0.0, 0.0, -1.0])

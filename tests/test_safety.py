@@ -87,16 +87,6 @@ def test_scalar_helpers_give_numpys_numbers_to_the_bit():
         assert not safety.all_finite(np.zeros(6), x) and safety.all_finite(np.zeros(6), x[:3])
 
 
-def test_jacobian_condition_is_np_linalg_svds_to_the_bit():
-    """The condition number from the singular values' gufunc is np.linalg.svd's ratio."""
-    rng = np.random.default_rng(0)
-    for _ in range(300):
-        J = rng.standard_normal((6, 7)) * rng.uniform(0.01, 2.0, (6, 1))
-        for J in (J, np.asfortranarray(J)):  # pydrake's Jacobians are column-major
-            s = np.linalg.svd(J, compute_uv=False)
-            assert safety.jacobian_condition(J) == float(s[0] / s[-1])
-
-
 def test_jacobian_condition():
     J = np.diag([1.0, 2.0, 4.0])
     assert safety.jacobian_condition(J) == pytest.approx(4.0)
