@@ -181,6 +181,17 @@ def jacobian_condition(J):
     return np.inf if s[-1] <= 1e-12 * s[0] else float(s[0] / s[-1])
 
 
+def joint_cap_scale(J, V, cap, *, damping=1e-3):
+    """The factor in (0, 1] that brings the minimum-norm joint velocity of the twist V,
+    damped (``J^T (J J^T + damping^2 I)^-1 V``), within the per-joint ``cap``: about the
+    fastest the twist's own direction can be realized. A least-squares commander given more
+    trades what the cap cannot give (a fast wrist turn) for errors in the other axes (a
+    linear velocity nobody asked for)."""
+    v = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(len(J)), V)
+    largest = float(np.max(np.abs(v) / cap))
+    return 1.0 if largest <= 1.0 else 1.0 / largest
+
+
 def workspace_guard(p_WE, V_WE, workspace):
     """``(V_WE, cut)``: the twist ``[w, v]`` with the linear velocity toward each workspace
     boundary limited to ``barrier_rate`` times the distance to it (negative outside: back in).

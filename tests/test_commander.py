@@ -452,3 +452,40 @@ def test_the_scenario_field_names_one_of_the_commanders():
         load_scenario(path, overrides="robot: {commander: qp}")
     scenario = apply_variant(load_scenario(path), [["commander", "drake"]])
     assert scenario.robot.commander == "drake"
+
+
+def test_a_wrist_turn_beyond_the_cap_keeps_its_direction_on_the_drake_commander():
+    """A 1.74 rad/s turn about world y, more than the joint cap allows at the start pose: the
+    drake commander turns as fast as the cap allows and nothing else. Least squares alone
+    realized 1.62 rad/s of it and moved the gripper at 0.31 m/s nobody asked for."""
+    scenario = _scenario()
+    commander, plant = _commander("drake", scenario)
+    V = np.array([0.0, 1.74, 0.0, 0.0, 0.0, 0.0])
+    v, _, q, _ = _drive(commander, scenario, [V] * 30)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q[-1])
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV,
+                                          plant.GetFrameByName(GRASP_FRAME), np.zeros(3),
+                                          plant.world_frame(), plant.world_frame())
+    V_achieved = J @ v[-1]
+    assert np.linalg.norm(V_achieved[3:]) < 0.005
+    assert V_achieved[:3] @ V[:3] / (np.linalg.norm(V_achieved[:3]) * 1.74) > 0.999
+    assert 0.5 < V_achieved[1] < 1.74
+    assert np.abs(v[-1]).max() == pytest.approx(CAP, rel=0.01)
+
+
+def test_the_joint_cap_scale_brings_the_minimum_norm_velocity_to_the_cap():
+    rng = np.random.default_rng(3)
+    cap = np.full(7, CAP)
+    for _ in range(20):
+        J = rng.normal(size=(6, 7))
+        V = rng.normal(size=6) * rng.choice([0.01, 10.0])
+        scale = safety.joint_cap_scale(J, V, cap)
+        v = np.linalg.pinv(J) @ (scale * V)
+        assert np.abs(v).max() <= CAP * (1 + 1e-4)  # the damping: the exact pinv is a hair faster
+        if scale < 1.0:
+            assert np.abs(v).max() == pytest.approx(CAP, rel=1e-4)
+        else:
+            assert np.abs(np.linalg.pinv(J) @ V).max() <= CAP * (1 + 1e-4)

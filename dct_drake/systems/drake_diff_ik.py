@@ -10,7 +10,12 @@ Drake's system solves, per tick, a least-squares QP for the joint velocities v:
 
 Least squares, not the exact direction of ``DoDifferentialInverseKinematics``: a twist that
 the bounds do not allow is approached as closely as they allow, so a sharp turn gives a
-slower turn instead of no solution and a stop.
+slower turn instead of no solution and a stop. Before the solve the twist is slowed, its
+direction kept, until its minimum-norm joint velocity is within the per-joint cap
+(``safety.joint_cap_scale``): least squares weighs rad/s and m/s alike, and given a wrist
+turn faster than the cap allows it realizes less of the turn and pays with a linear velocity
+nobody asked for (measured on obstacle_tall_wall at 0.1 s: 1.73 rad/s asked, 1.56 realized,
+and 0.37 m/s downward; the gripper dropped 8 cm and the wall hid the target).
 
 Its ``dt`` enters only the two position constraints (the command is a velocity, not a pose),
 so it is set to ``1 / Workspace.barrier_rate`` (1/6 s), not to the control period: the
@@ -165,7 +170,8 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
     scenario writes them). Every ``period_s``, at the commanded configuration q_k:
 
     1. a non-finite twist halts the arm (``STALE_INPUT``); otherwise the workspace barrier
-       bounds the twist's linear part toward the table and beyond the reach (``WORKSPACE``);
+       bounds the twist's linear part toward the table and beyond the reach (``WORKSPACE``),
+       and the twist is slowed to what the cap allows its direction (``joint_cap_scale``);
     2. Drake's QP (see the module docstring): least squares toward the twist, centering toward
        ``nominal_q`` in the null space, the joint velocity box (the per-joint cap, ramped to
        zero at the position limits over ``position_margin_rad``: ``JOINT_LIMIT``), the
@@ -310,6 +316,7 @@ class DrakeDiffIkCommander(SafetyLayerCommander):
         p_WE = self._frame_E.CalcPoseInWorld(plant_context).translation()
         V_guarded, cut = safety.workspace_guard(p_WE, V_WE, self._safety.workspace)
         flags[S.WORKSPACE] = cut
+        V_guarded = V_guarded * safety.joint_cap_scale(J, V_guarded, self._cap)
         scratch = self._solver_scratch.Eval(context)
         v = np.array(scratch.solve(self._model_positions(context, q), V_guarded))
         if not v.any() and V_guarded.any() or not np.isfinite(v).all():
