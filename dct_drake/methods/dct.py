@@ -202,20 +202,19 @@ def _make_tracker(inputs, *, law="pose"):
         next_pose, next_twist = add_obstacle_coupling(
             builder, scenario, next_pose, next_twist, tracker.GetInputPort("X_WE"),
             detour=config.resting_detour, detour_margin_m=config.detour_margin_m)
-    if gain is not None and config.control_point_velocity is False:
-        # The feedback alone: the control point's velocity is not fed forward.
-        zero = builder.AddNamedSystem("zero_feedforward", ConstantVectorSource(np.zeros(6)))
-        next_twist = zero.get_output_port()
-    elif gain is not None:
+    if gain is not None:
         limits = (config.feedforward_max_linear_acceleration,
                   config.feedforward_max_angular_acceleration)
-        if any(limits):
+        if config.control_point_velocity is False:
+            # The feedback alone: the control point's velocity is not fed forward.
+            zero = builder.AddNamedSystem("zero_feedforward", ConstantVectorSource(np.zeros(6)))
+            next_twist = zero.get_output_port()
+        elif any(limits):
             limiter = builder.AddNamedSystem("feedforward_rate_limiter", TwistRateLimiter(
                 period_s=period,
                 max_linear_acceleration=limits[0], max_angular_acceleration=limits[1]))
             builder.Connect(next_twist, limiter.get_input_port())
             next_twist = limiter.get_output_port()
-    if gain is not None:
         builder.Connect(next_twist, law.GetInputPort("V_WE_feedforward"))
     diff_ik = add_diff_ik(builder, inputs)
     builder.Connect(next_pose, law.GetInputPort("X_WE_desired"))
