@@ -80,7 +80,6 @@ from pydrake.multibody.inverse_kinematics import (
     DoDifferentialInverseKinematics,
     InverseKinematics,
 )
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
@@ -93,6 +92,7 @@ from dct_drake.systems.sensing import vector_to_pose
 from dct_drake.poses import rotation_matrix_from_vector
 from dct_drake.systems.baselines import pose_error_twist
 from dct_drake.systems.shared_state import Shared, declare_scratch_plant_context
+from dct_drake.time_scaling import grasp_jacobian
 
 CLEARANCE_M = 0.01
 IK_POSITION_TOLERANCE_M = 0.0005
@@ -260,10 +260,7 @@ class GlobalPlanner:
         """V_WE = [w; v] (rad/s, m/s, world) of the grasp frame at configuration q moving at
         joint velocities v."""
         self._plant.SetPositions(self._plant_context, q)
-        J = self._plant.CalcJacobianSpatialVelocity(
-            self._plant_context, JacobianWrtVariable.kV, self._frame_E, np.zeros(3),
-            self._plant.world_frame(), self._plant.world_frame())
-        return J @ v
+        return grasp_jacobian(self._plant, self._plant_context, self._frame_E) @ v
 
     @staticmethod
     def via_poses(X_WStart, X_WGoal):
@@ -668,9 +665,7 @@ class GlobalPlanController(LeafSystem):
         if np.all(np.isfinite(V_WE)) and np.all(np.isfinite(q)):
             plant_context = self._plant_scratch.Eval(context)
             self._plant.SetPositions(plant_context, q)
-            J = self._plant.CalcJacobianSpatialVelocity(
-                plant_context, JacobianWrtVariable.kV, self._frame_E, np.zeros(3),
-                self._plant.world_frame(), self._plant.world_frame())
+            J = grasp_jacobian(self._plant, plant_context, self._frame_E)
             v_lo, v_hi, _, _ = safety.joint_velocity_bounds(q, self._servo_limits)
             params = DifferentialInverseKinematicsParameters(self._nq, self._nq)
             params.set_time_step(self._period)
