@@ -462,6 +462,10 @@ def test_dask_cluster_gives_the_local_pools_records_and_resumes(tmp_path):
         by_local[("mixed_disturbance", "pbvs", 0)])
 
 
+SCHEDULER_POLLS = 600
+"""How often the Dask-cluster test looks for the scheduler's file before it gives up."""
+
+
 def _dask_cluster_of_processes(folder, workers):
     """``(scheduler, worker)`` processes as a cluster is started by hand (``dask scheduler``,
     then ``dask worker`` with ``workers`` one-thread processes), on free ports; returns them
@@ -483,10 +487,15 @@ def _dask_cluster_of_processes(folder, workers):
         env=os.environ | executors.DASK_WORKER_ENVIRONMENT)
     from distributed import Client
 
-    deadline = time.monotonic() + 120
-    while not scheduler_file.is_file():
-        assert time.monotonic() < deadline, "the scheduler wrote no scheduler file"
+    # Polled, not timed: a scheduler that exits without its file fails the test at once, one
+    # that hangs after SCHEDULER_POLLS polls of 0.2 s.
+    for _ in range(SCHEDULER_POLLS):
+        if scheduler_file.is_file():
+            break
+        assert scheduler.poll() is None, f"the scheduler exited ({scheduler.returncode})"
         time.sleep(0.2)
+    else:
+        pytest.fail("the scheduler wrote no scheduler file")
     address = json.loads(scheduler_file.read_text())["address"]
     with Client(address, timeout=60) as client:
         client.wait_for_workers(workers, timeout=120)
