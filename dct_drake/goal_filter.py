@@ -108,12 +108,25 @@ def _per_axis(pair):
 @dataclass(frozen=True)
 class GoalEstimate:
     """The filter's estimate at time ``t``: pose, twist [w; v] (world, about the pose's
-    origin; rad/s, m/s) and the per-axis position-part standard deviation (rad, m)."""
+    origin; rad/s, m/s), the per-axis standard deviation of the pose part (rad, m) and of the
+    twist (rad/s, m/s; zero where the model holds the twist at zero)."""
 
     t: float
     X: RigidTransform
     V: np.ndarray
     sigma: np.ndarray
+    V_sigma: np.ndarray = None
+
+    def shrunk_twist(self):
+        """The twist with each component v scaled by v^2 / (v^2 + sigma_v^2): the scale
+        that minimizes the mean squared error of ``s v`` for a true component of v's size
+        measured with sigma_v's noise. A twist the filter cannot tell from its noise is fed
+        on at a fraction of itself; a well-determined one nearly unchanged."""
+        if self.V_sigma is None:
+            return self.V.copy()
+        v2 = self.V * self.V
+        denominator = v2 + self.V_sigma**2
+        return np.divide(self.V * v2, denominator, out=np.zeros(6), where=denominator > 0)
 
 
 class PoseKalmanFilter:
@@ -272,10 +285,10 @@ class PoseKalmanFilter:
         if self._t is None:
             return None
         dt = max(0.0, float(t) - self._t)
-        R, p, P00, _, _ = self._propagate(dt)
+        R, p, P00, _, P11 = self._propagate(dt)
         return GoalEstimate(
             t=float(t), X=RigidTransform(RotationMatrix(R), p), V=self._V.copy(),
-            sigma=np.sqrt(P00))
+            sigma=np.sqrt(P00), V_sigma=np.sqrt(P11))
 
     def state_vector(self):
         """A flat snapshot (for logging): [t, p (3), rotation vector (3), V (6), r (6)]."""

@@ -216,6 +216,12 @@ class GoalFilterConfig:
     """Frames (30 Hz) the at-rest model must have taken since its last restart before its
     estimate is the filter's output again (``GoalFilter``); until then the agile model's
     is."""
+    twist_shrinkage: typing.Optional[bool] = None
+    """True: the twist every method reads is the estimate's, each component scaled by
+    v^2 / (v^2 + sigma_v^2) (``GoalEstimate.shrunk_twist``), so that a method feeding it
+    forward does not feed the detector's noise. Unset (default): the estimate's twist, and
+    the dump leaves the field out, so the digests that key stored sweep trials do not
+    change."""
 
 
 @dc.dataclass(kw_only=True)

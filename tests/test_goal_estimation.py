@@ -174,3 +174,68 @@ def test_with_the_raw_goal_every_method_reads_the_held_measurement(method):
     # Raw, a twist reader estimates the twist itself (dct reads none: zero).
     if method in TWIST_READERS - {"dct", "dct-keypoint"}:
         assert tracking.controller.HasSubsystemNamed("goal_velocity_estimator")
+
+
+def test_the_shrunk_twist_scales_each_component_by_its_signal_to_noise():
+    """``GoalEstimate.shrunk_twist``: v^2 / (v^2 + sigma^2) per component; a component at
+    its own sigma is halved, one at 10 sigma kept within 1 %, an exact zero stays zero."""
+    from dct_drake.goal_filter import GoalEstimate
+
+    estimate = GoalEstimate(t=0.0, X=RigidTransform(), V=np.array([0.1, 0.0, -0.02, 0.0, 0.3, 0.01]),
+                            sigma=np.zeros(6), V_sigma=np.array([0.01, 0.0, 0.02, 0.01, 0.03, 0.01]))
+    V = estimate.shrunk_twist()
+    np.testing.assert_allclose(V, [0.1 / 1.01, 0.0, -0.01, 0.0, 0.3 / 1.01, 0.005], rtol=1e-12)
+
+
+def _filtered_twists(speed_m_per_s, *, seed=0, noise_m=1e-3, frames=300):
+    """The x-components of the filter's twist and shrunk twist over the last 240 of
+    ``frames`` 30 Hz frames of a goal moving along x at ``speed_m_per_s`` with white noise."""
+    from dct_drake.goal_filter import PoseKalmanFilter
+
+    rng = np.random.default_rng(seed)
+    kalman = PoseKalmanFilter()
+    raw, shrunk = [], []
+    for k in range(frames):
+        t = k / 30
+        kalman.update(t, RigidTransform([speed_m_per_s * t, 0.0, 0.0] + rng.normal(0, noise_m, 3)))
+        estimate = kalman.predict(t + 0.01)
+        if k >= frames - 240:
+            raw.append(estimate.V[3])
+            shrunk.append(estimate.shrunk_twist()[3])
+    return np.array(raw), np.array(shrunk)
+
+
+def test_the_shrunk_twist_of_a_noisy_goal_at_rest_carries_less_noise_and_keeps_a_motion():
+    """On a goal at rest measured with 1 mm of noise the filter's twist wanders by about
+    7 mm/s rms; shrunk, by less than half that. A goal moving at 0.1 m/s (7 of the
+    filter's sigmas) keeps at least 95 % of its speed on average."""
+    raw, shrunk = _filtered_twists(0.0)
+    rms_raw, rms_shrunk = np.sqrt(np.mean(raw**2)), np.sqrt(np.mean(shrunk**2))
+    assert 4e-3 < rms_raw < 1.2e-2
+    assert rms_shrunk < 0.5 * rms_raw
+    _, shrunk = _filtered_twists(0.1)
+    assert 0.095 < np.mean(shrunk) <= 0.1 + 2e-3
+
+
+@pytest.mark.parametrize("shrink", [None, True])
+def test_the_stage_gives_the_shrunk_twist_only_when_the_scenario_asks(shrink):
+    """``goal_filter.twist_shrinkage: true`` puts the shrunk twist on ``V_WGoal``, which a
+    twist reader gets; unset, the estimate's own twist."""
+    scenario = _scenario("filtered")
+    scenario = dc.replace(scenario, goal_filter=dc.replace(scenario.goal_filter,
+                                                           twist_shrinkage=shrink))
+    tracking = build_tracking_diagram(scenario, "pbvs-ff", seed=1)
+    simulator = Simulator(tracking.diagram)
+    simulator.AdvanceTo(1.5)
+    root = simulator.get_context()
+    system = tracking.diagram.GetSubsystemByName("goal_filter")
+    estimate = system.filter(system.GetMyContextFromRoot(root)).predict(root.get_time())
+    V = tracking.diagram.GetOutputPort("goal.V_WGoal").Eval(root)
+    np.testing.assert_array_equal(
+        tracking.controller.GetInputPort("V_WGoal").Eval(
+            tracking.controller.GetMyContextFromRoot(root)), V)
+    expected = estimate.shrunk_twist() if shrink else estimate.V
+    np.testing.assert_allclose(V, expected, rtol=1e-12, atol=1e-15)
+    # The target moves sideways at a speed the filter resolves: shrunk, it is kept.
+    assert np.linalg.norm(V[3:]) > 0.5 * np.linalg.norm(estimate.V[3:]) > 0.01
+    assert np.any(np.abs(estimate.shrunk_twist() - estimate.V) > 1e-6)

@@ -58,11 +58,15 @@ class GoalFilterSystem(LeafSystem):
     perception). The outputs are the estimate at the present
     time: pose, twist ``[w; v]`` (rad/s, m/s; world, about the goal's origin) and the
     per-axis standard deviation of the pose ``[rotation; position]`` (rad, m). Before the
-    first measurement they are the input, zero and NaN.
+    first measurement they are the input, zero and NaN. With ``shrink_twist`` the twist is
+    ``GoalEstimate.shrunk_twist``: each component scaled down by how little the filter can
+    tell it from its noise, so a method that feeds the twist forward does not feed the noise.
     """
 
-    def __init__(self, *, period_s, capture_time=None, make_filter=None, every_tick=False):
+    def __init__(self, *, period_s, capture_time=None, make_filter=None, every_tick=False,
+                 shrink_twist=False):
         super().__init__()
+        self._shrink_twist = bool(shrink_twist)
         self._capture_time = capture_time if capture_time is not None else (lambda t: t)
         self._every_tick = bool(every_tick)
         self._make_filter = make_filter if make_filter is not None else GoalFilter
@@ -133,7 +137,10 @@ class GoalFilterSystem(LeafSystem):
 
     def _calc_velocity(self, context, output):
         estimate = self._estimate(context)
-        output.SetFromVector(np.zeros(6) if estimate is None else estimate.V)
+        if estimate is None:
+            output.SetFromVector(np.zeros(6))
+        else:
+            output.SetFromVector(estimate.shrunk_twist() if self._shrink_twist else estimate.V)
 
     def _calc_sigma(self, context, output):
         estimate = self._estimate(context)
@@ -229,7 +236,8 @@ def add_goal_estimation(builder, *, estimator, goal_filter_config, perception, c
         period_s=1.0 / control_rate_hz,
         capture_time=goal_capture_time(perception, control_rate_hz),
         make_filter=goal_filter_factory(goal_filter_config),
-        every_tick=perception.mode == "ground_truth"))
+        every_tick=perception.mode == "ground_truth",
+        shrink_twist=bool(goal_filter_config.twist_shrinkage)))
     builder.Connect(X_WGoal, goal.GetInputPort("X_WGoal"))
     corners = builder.AddNamedSystem("goal_keypoints", ModelKeypoints(X_TG=X_TG, p_TK=p_TK))
     builder.Connect(goal.GetOutputPort("X_WGoal_filtered"), corners.GetInputPort("X_WGoal"))
