@@ -126,11 +126,13 @@ class RobotConfig:
     plant: str = "dynamic"
     """Arm model: "dynamic" (1 ms MultibodyPlant, PD actuators) or "kinematic" (the commanded
     joint velocity through a first-order lag; see ``dct_drake.work_cell``)."""
-    commander: str = "legacy"
-    """The commander every method's twist goes through: "legacy" (Drake's
-    ``DoDifferentialInverseKinematics``, exact direction, in an acceleration window;
-    ``systems.diff_ik``) or "drake" (Drake's ``DifferentialInverseKinematicsSystem``, least
-    squares with a collision constraint; ``systems.drake_diff_ik``)."""
+    commander: str = "drake"
+    """The commander every method's twist goes through: "drake" (Drake's
+    ``DifferentialInverseKinematicsSystem``, least squares with a collision constraint;
+    ``systems.drake_diff_ik``) or "legacy" (Drake's ``DoDifferentialInverseKinematics``,
+    exact direction, in an acceleration window, which stops when no velocity in the window
+    has that direction; ``systems.diff_ik``; the default until the switch recorded in
+    ``experiments/twist-shrinkage-dev``)."""
 
 
 @dc.dataclass(kw_only=True)
@@ -216,28 +218,28 @@ class GoalFilterConfig:
     """Frames (30 Hz) the at-rest model must have taken since its last restart before its
     estimate is the filter's output again (``GoalFilter``); until then the agile model's
     is."""
-    twist_shrinkage: typing.Optional[bool] = None
-    """True: the twist every method reads is the estimate's, each component scaled by
-    v^2 / (v^2 + sigma_v^2) (``GoalEstimate.shrunk_twist``), so that a method feeding it
-    forward does not feed the detector's noise. Unset (default): the estimate's twist, and
-    the dump leaves the field out, so the digests that key stored sweep trials do not
-    change."""
+    twist_shrinkage: bool = True
+    """True (default): the twist every method reads is the estimate's, each component scaled
+    by v^2 / (v^2 + sigma_v^2) (``GoalEstimate.shrunk_twist``), so that a method feeding it
+    forward does not feed the detector's noise (``experiments/twist-shrinkage-dev``). False:
+    the estimate's twist, as in the records before the switch."""
 
 
 @dc.dataclass(kw_only=True)
 class BaselineGains:
     """The baselines' tuned parameters, in the scenario so that a sweep can set them
     (``--override baselines.pbvs_gain=6``) as it sets ``dct_tracker:``'s. The defaults were
-    chosen on dev seeds by ``benchmarks/tune_methods.py`` with one rule for every method
-    (``experiments/tuning-dev/``)."""
+    chosen on dev seeds for the drake commander by ``benchmarks/tune_methods.py`` with one
+    rule for every method (``experiments/commander-retuned-dev/choice_drake.md``; the first
+    round, for the legacy commander: ``experiments/tuning-dev/``, 8, 2, 5 and 0.1)."""
 
-    pbvs_gain: float = 8.0
+    pbvs_gain: float = 4.0
     """lambda (1/s) of ``pbvs``."""
-    pbvs_ff_gain: float = 2.0
+    pbvs_ff_gain: float = 1.0
     """lambda (1/s) of ``pbvs-ff``."""
-    ibvs_gain: float = 5.0
+    ibvs_gain: float = 2.5
     """lambda (1/s) of ``ibvs``'s feature-residual law."""
-    predictive_smoothness: float = 0.1
+    predictive_smoothness: float = 0.5
     """``predictive``'s weight on |V_k - V_k-1|^2 against |e_k|^2 (m, rad)."""
     predictive_terminal_weight: float = 5.0
     """``predictive``'s weight of the horizon's last error."""
@@ -262,12 +264,13 @@ class DctTrackerConfig:
     """Gain (1/s) of the feedback on the control point; a gain above the control rate is
     clamped to it (the paper's law, the step to the control point in one tick). Chosen on dev
     seeds with the baselines' gains (``experiments/tuning-dev/``)."""
-    control_point_velocity: typing.Optional[bool] = None
+    control_point_velocity: bool = False
     """With ``feedforward``: whether the law adds the control point's velocity (the path's
-    own and what the goal's estimated motion adds) to the feedback. False: the feedback alone
-    at ``feedback_gain``, which low-passes the noise the goal estimate puts into the re-rolled
-    path at that gain. Unset (default): True, and the dump leaves it out, so the digests that
-    key stored sweep trials do not change."""
+    own and what the goal's estimated motion adds) to the feedback. False (default): the
+    feedback alone at ``feedback_gain``, which low-passes the noise the goal estimate puts
+    into the re-rolled path at that gain; both terms of the velocity carry that noise, and
+    the drake commander passes it on (``experiments/dct-jitter-dev``). True: the law of the
+    records before the switch to the drake commander (``experiments/twist-shrinkage-dev``)."""
     feedforward_max_linear_acceleration: float = 0.0
     """With the feed-forward: its linear part may change by at most this (m/s^2) per second
     (``control_laws.TwistRateLimiter``; the feedback is not limited); 0 (default): no

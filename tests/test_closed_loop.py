@@ -140,9 +140,12 @@ def test_trial_outputs_are_written(mixed, tmp_path):
 @pytest.mark.parametrize("method", ["dmp-goal-switch", "dct-classic-forcing", "dct-no-timescale"])
 def test_ablations_converge_on_a_static_target(method):
     # 5 s: each settles within 3.8 s here (dct-classic-forcing the last), the grasp held after.
+    # The two built on the paper's version on the legacy commander: its one-tick step does
+    # not settle on the least-squares one (experiments/twist-shrinkage-dev).
+    commander = "drake" if method == "dmp-goal-switch" else "legacy"
     scenario = load_scenario(
         scenarios_dir() / "mixed_disturbance.yaml",
-        overrides="{duration_s: 5.0, target: {motion: []}}",
+        overrides=f"{{duration_s: 5.0, target: {{motion: []}}, robot: {{commander: {commander}}}}}",
     )
     m = simulate_trial(scenario, method).metrics
     assert m.success

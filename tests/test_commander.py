@@ -385,16 +385,19 @@ def test_legacy_commander_reproduces_its_committed_trial_bit_for_bit():
     tracking error to the interpolator's q_d and the kinematic arm's own update (the trial
     then ends 115 mm from the goal instead of 174; its solver stops are kept), and when its q_k
     became the interpolator's q_d (115.3 mm, the same 14 stops): the default
-    (``legacy``) gives the same metrics and the same logged series, to the bit."""
+    (``legacy``, the default then) gives the same metrics and the same logged series, to the
+    bit."""
     from dct_drake.trial import simulate_trial
 
     fixture = json.loads((DATA / "legacy_commander_trial.json").read_text())
     trial = fixture["trial"]
-    # The fixture's settings: dct's feedback gain before the dev tuning lowered it to 10.
+    # The fixture's settings: dct's feedback gain before the dev tuning lowered it to 10, its
+    # control point's velocity fed forward and the goal's twist unshrunk, as before the switch.
     scenario = load_scenario(
         scenarios_dir() / f"{trial['scenario']}.yaml",
-        overrides=f"duration_s: {trial['duration_s']}\ndct_tracker: {{feedback_gain: 20.0}}")
-    assert scenario.robot.commander == "legacy"
+        overrides=f"duration_s: {trial['duration_s']}\n"
+                  "dct_tracker: {feedback_gain: 20.0, control_point_velocity: true}\n"
+                  "goal_filter: {twist_shrinkage: false}")
     result = simulate_trial(with_commander(scenario, "legacy"), trial["method"],
                             plant=trial["plant"], seed=trial["seed"])
     assert result.commander == "legacy"

@@ -305,11 +305,9 @@ def test_kinematic_work_cell_moves_the_geometry():
 AGREEMENT_CASES = [
     ("mixed_disturbance", "dct"),
     # Its dynamic trial is test_closed_loop's, run once for both (tests/conftest.py).
-    pytest.param("obstacle_arc", "dct", marks=[pytest.mark.xdist_group("shared_trials"),
-                                               pytest.mark.xfail(strict=True, reason=(
-        "with dct's dev-tuned feedback gain (10 1/s, experiments/tuning-dev) the kinematic arm "
-        "settles 0.43 s later than the dynamic one here (3.79 against 3.36 s): the commander "
-        "work of issue #24 is to restore the agreement"))]),
+    # On the legacy commander the kinematic arm settled 0.43 s later than the dynamic one
+    # here (3.79 against 3.36 s, dct's feedback gain 10 1/s); the drake commander agrees.
+    pytest.param("obstacle_arc", "dct", marks=[pytest.mark.xdist_group("shared_trials")]),
     ("obstacle_arc", "pbvs"),  # runs into the wall: a collision in both modes
     ("translation", "predictive"),
 ]

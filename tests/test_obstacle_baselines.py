@@ -113,8 +113,16 @@ def wall_trials():
             for m, duration in WALL_TRIAL_S.items()}
 
 
-def test_obstacle_blind_predictive_hits_the_wall(wall_trials):
-    assert wall_trials["predictive"].environment_collision
+def test_obstacle_blind_predictive_hits_the_wall_unless_the_commander_keeps_clear(wall_trials):
+    """The blind law drives through the wall on the legacy commander, which has no collision
+    constraint; the drake commander's collision damper holds it off."""
+    assert not wall_trials["predictive"].environment_collision
+    path = scenarios_dir() / "obstacle_low_wall.yaml"
+    legacy = simulate_trial(
+        load_scenario(path, overrides=f"{{duration_s: {WALL_TRIAL_S['predictive']}, "
+                                      "robot: {commander: legacy}}"),
+        "predictive", seed=0, plant="kinematic").metrics
+    assert legacy.environment_collision
 
 
 def test_predictive_obstacle_stays_clear_of_the_wall(wall_trials):

@@ -210,20 +210,14 @@ def test_an_unset_calibration_error_leaves_the_scenario_dump_as_it_was(tmp_path)
                          ).perception.noise.extrinsic_bias_angle_rad is None
 
 
-@pytest.mark.parametrize("field, value", [("dct_tracker.eta_confident_sigma_m", "0.002"),
-                                          ("dct_tracker.control_point_velocity", "false"),
-                                          ("goal_filter.twist_shrinkage", "true")])
-def test_an_unset_optional_field_leaves_the_scenario_dump_as_it_was(tmp_path, field, value):
-    """``dct_tracker.eta_confident_sigma_m`` (and ``_radius_m``), ``control_point_velocity``
-    and ``goal_filter.twist_shrinkage`` default to None (their behaviour before the field),
-    which the dump leaves out, as the calibration fields above: stored sweep trials keep
-    their digests. Set, they are dumped."""
+def test_an_unset_optional_tracker_field_leaves_the_scenario_dump_as_it_was(tmp_path):
+    """``dct_tracker.eta_confident_sigma_m`` (and ``_radius_m``) default to None (their
+    behaviour before the field), which the dump leaves out, as the calibration fields above:
+    stored sweep trials keep their digests. Set, they are dumped."""
     path = _copy_scenarios(tmp_path) / "mixed_disturbance.yaml"
-    dumped = scenario_to_yaml(load_scenario(path))
-    for name in ("eta_confident", "control_point_velocity", "twist_shrinkage"):
-        assert name not in dumped
-    held = load_scenario(path, overrides=override_yaml([f"{field}={value}"]))
-    assert f"{field.split('.')[-1]}: {value}" in scenario_to_yaml(held)
+    assert "eta_confident" not in scenario_to_yaml(load_scenario(path))
+    held = load_scenario(path, overrides=override_yaml(["dct_tracker.eta_confident_sigma_m=0.002"]))
+    assert "eta_confident_sigma_m: 0.002" in scenario_to_yaml(held)
     assert scenario_digest(held) != scenario_digest(load_scenario(path))
 
 

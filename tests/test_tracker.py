@@ -405,10 +405,11 @@ PAPER_DCT_DEFAULT = dict(duration_s=4.042669932671267, position_error_mm=1.41583
 
 @pytest.mark.xdist_group("shared_trials")
 def test_dct_paper_reproduces_the_paper_version_on_the_default_scenario(shared_trial):
-    # The scenario's own seed (0): test_closed_loop's trial too, simulated once for both
-    # (tests/conftest.py).
+    # The scenario's own seed (0). The legacy commander, on which these were measured: on the
+    # least-squares one the paper's one-tick step oscillates against the arm's lag, also with
+    # ground-truth perception, and does not settle (experiments/twist-shrinkage-dev).
     assert load_scenario(DEFAULT_SCENARIO).seed == 0
-    m = shared_trial(DEFAULT_SCENARIO.name, "dct-paper").metrics
+    m = shared_trial(DEFAULT_SCENARIO.name, "dct-paper", "robot: {commander: legacy}").metrics
     assert m.success
     assert m.duration_s == pytest.approx(PAPER_DCT_DEFAULT["duration_s"], abs=0.02)
     assert m.position_error_mm == pytest.approx(PAPER_DCT_DEFAULT["position_error_mm"],
@@ -709,7 +710,7 @@ def test_the_station_gives_dct_the_goal_estimates_sigma_when_it_asks():
 def test_without_the_control_points_velocity_the_law_is_the_feedback_alone(method, law_name):
     """``dct_tracker.control_point_velocity: false``: the law gets a zero feed-forward while
     the tracker's own ``V_WNext`` is not zero (mid-approach), and its twist is ``feedback_gain``
-    times the pose error to the control point (saturated); unset, the law reads ``V_WNext``."""
+    times the pose error to the control point (saturated); true, the law reads ``V_WNext``."""
     from pydrake.systems.analysis import Simulator
 
     from dct_drake.diagram import build_tracking_diagram
@@ -738,5 +739,7 @@ def test_without_the_control_points_velocity_the_law_is_the_feedback_alone(metho
         expected = saturate_twist(scenario.dct_tracker.feedback_gain * dt
                                   * pose_differential_velocity(X_WE, X_WNext, dt))
         np.testing.assert_allclose(law.get_output_port().Eval(context), expected, atol=1e-12)
-    _, law, context, V_next = law_at(None)
+    _, law, context, V_next = law_at("{dct_tracker: {control_point_velocity: true}}")
     np.testing.assert_array_equal(law.GetInputPort("V_WE_feedforward").Eval(context), V_next)
+    # False is the default.
+    assert load_scenario(DEFAULT_SCENARIO).dct_tracker.control_point_velocity is False

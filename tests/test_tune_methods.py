@@ -39,4 +39,5 @@ def test_a_commander_is_a_variant_step_before_the_swept_value():
     assert first[0].variant == (("plant", "kinematic"), ("profile", "marker"),
                                 ("set", "baselines.pbvs_gain", "2.0"))
     assert {t.variant[2] for t in drake} == {("commander", "drake")}
-    assert sorted({tune_methods._value(t) for t in drake}) == [4.0, 8.0, 16.0]
+    # Centred on the shipped default (4 1/s, the drake round's pick): half, it, twice.
+    assert sorted({tune_methods._value(t) for t in drake}) == [2.0, 4.0, 8.0]

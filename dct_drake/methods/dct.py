@@ -205,7 +205,7 @@ def _make_tracker(inputs, *, law="pose"):
     if gain is not None:
         limits = (config.feedforward_max_linear_acceleration,
                   config.feedforward_max_angular_acceleration)
-        if config.control_point_velocity is False:
+        if not config.control_point_velocity:
             # The feedback alone: the control point's velocity is not fed forward.
             zero = builder.AddNamedSystem("zero_feedforward", ConstantVectorSource(np.zeros(6)))
             next_twist = zero.get_output_port()

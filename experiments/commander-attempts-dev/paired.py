@@ -5,6 +5,9 @@ the controller-caused band exits per trial, and, over the trials both succeeded,
 time, the PE and the tracking error. Also each side's totals.
 
     python experiments/commander-attempts-dev/paired.py LEGACY.csv DRAKE.csv [DRAKE.csv ...]
+
+``--labels REFERENCE CANDIDATE`` names the two sides otherwise (default: legacy drake), for
+two runs of one commander.
 """
 
 import argparse
@@ -33,23 +36,25 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("legacy")
     parser.add_argument("drake", nargs="+")
+    parser.add_argument("--labels", nargs=2, default=("legacy", "drake"),
+                        metavar=("REFERENCE", "CANDIDATE"))
     args = parser.parse_args()
-    rows = load([args.legacy], "legacy") + load(args.drake, "drake")
+    ref, cand = args.labels
+    rows = load([args.legacy], ref) + load(args.drake, cand)
     methods = sorted({r["method"].split("@")[0] for r in rows})
-    header = ["method", "trials", "SR legacy", "SR drake", "exits legacy", "exits drake"]
-    header += [f"{label} drake - legacy [95 %]" for _, label, _, _ in METRICS]
+    header = ["method", "trials", f"SR {ref}", f"SR {cand}", f"exits {ref}", f"exits {cand}"]
+    header += [f"{label} {cand} - {ref} [95 %]" for _, label, _, _ in METRICS]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     for method in methods:
-        sides = {c: [r for r in rows if r["method"] == f"{method}@{c}"]
-                 for c in ("legacy", "drake")}
+        sides = {c: [r for r in rows if r["method"] == f"{method}@{c}"] for c in (ref, cand)}
         if not all(sides.values()):
             continue
-        cells = [f"`{method}`", str(len(sides["drake"]))]
+        cells = [f"`{method}`", str(len(sides[cand]))]
         cells += [str(sum(bool(r["success"]) for r in sides[c])) for c in sides]
         cells += [str(sum(int(r["band_exits_controller"]) for r in sides[c])) for c in sides]
         for metric, _, factor, form in METRICS:
-            d = paired_difference(rows, method=f"{method}@drake", reference=f"{method}@legacy",
+            d = paired_difference(rows, method=f"{method}@{cand}", reference=f"{method}@{ref}",
                                   metric=metric)
             low, mean, high = (form.format(factor * x) for x in (d.low, d.mean, d.high))
             cells.append(f"{mean} [{low}, {high}]")

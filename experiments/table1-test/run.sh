@@ -7,33 +7,40 @@
 # (default: both) the detector profiles. A re-run resumes from the trials under out/.
 # TABLES_ONLY=1 runs no trial: the tables from the stores' results.csv under OUT_ROOT
 # (default out), e.g. stores a run in another worktree left (a store resumes only from its
-# own checkout: the scenarios' digests key its trials).
+# own checkout: the scenarios' digests key its trials). RECORD (default this folder) is where
+# the tables go and names the stores (out/<record's name>_<profile>); RAW_ATTEMPTS=0 runs no
+# raw-goal trial (no credit table).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-here=experiments/table1-test
+here=${RECORD:-experiments/table1-test}
+store=$(basename "$here" | tr - _)
 attempts=${ATTEMPTS:-10}
 raw_attempts=${RAW_ATTEMPTS:-$attempts}
 methods=dct,dct-paper,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 raw_methods=dct,dct-keypoint,ibvs,pbvs,pbvs-ff,predictive,global-plan
 for profile in ${PROFILES:-learned_keypoints marker}; do
-  out=${OUT_ROOT:-out}/table1_test_$profile
+  out=${OUT_ROOT:-out}/${store}_$profile
   dest=$here/$profile
   mkdir -p "$dest"
   if [ -z "${TABLES_ONLY:-}" ]; then
     dct-drake bench --split test --attempts "$attempts" --workers 2 --profile "$profile" \
       --methods "$methods" --out "$out"
-    dct-drake bench --split test --attempts "$raw_attempts" --workers 2 --profile "$profile" \
-      --estimator raw --methods "$raw_methods" --out "${out}_raw"
+    if [ "$raw_attempts" != 0 ]; then
+      dct-drake bench --split test --attempts "$raw_attempts" --workers 2 \
+        --profile "$profile" --estimator raw --methods "$raw_methods" --out "${out}_raw"
+    fi
   fi
   cp "$out/results.csv" "$out/error_vs_time.png" "$out/paths_3d.png" \
     "$out/success_by_category.png" "$dest/"
-  cp "${out}_raw/results.csv" "$dest/results_raw.csv"
   dct-drake results tables "$dest/results.csv" --reference dct > "$dest/table.md"
   dct-drake results tables "$dest/results.csv" --headline > "$dest/headline.md"
   dct-drake results bounds "$dest/results.csv" --csv "$dest/settling_bounds.csv" \
     > "$dest/settling_bounds.txt"
-  dct-drake results credit "$dest/results.csv" "$dest/results_raw.csv" \
-    --methods "$raw_methods" --out "$dest/credit.md"
+  if [ "$raw_attempts" != 0 ]; then
+    cp "${out}_raw/results.csv" "$dest/results_raw.csv"
+    dct-drake results credit "$dest/results.csv" "$dest/results_raw.csv" \
+      --methods "$raw_methods" --out "$dest/credit.md"
+  fi
 done
 # The scorecard reads both profiles' tables here, whichever of them this run made.
 tables=()
