@@ -153,7 +153,7 @@ def test_the_readme_tables_are_the_test_records_headline_tables():
     """The README's two results tables say what the record's generated ``headline.md`` files
     say (``dct-drake results tables RESULTS --headline``), row for row: the first the
     learned-keypoint profile's, the second the marker profile's."""
-    records = [REPO / "experiments" / "table1-test" / profile / "headline.md"
+    records = [REPO / "experiments" / "table1-drake-test" / profile / "headline.md"
                for profile in ("learned_keypoints", "marker")]
 
     def tables(text, *, readme):

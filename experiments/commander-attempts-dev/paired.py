@@ -7,7 +7,8 @@ time, the PE and the tracking error. Also each side's totals.
     python experiments/commander-attempts-dev/paired.py LEGACY.csv DRAKE.csv [DRAKE.csv ...]
 
 ``--labels REFERENCE CANDIDATE`` names the two sides otherwise (default: legacy drake), for
-two runs of one commander.
+two runs of one commander; ``--attempts N`` keeps attempts 0 to N-1 of both (a run of more
+attempts against one of fewer).
 """
 
 import argparse
@@ -23,10 +24,12 @@ METRICS = (("success", "SR (pts)", 100.0, "{:+.0f}"),
 """(results.csv column, heading, factor, format of the difference)."""
 
 
-def load(paths, commander):
+def load(paths, commander, attempts=None):
     rows = []
     for path in paths:
         for row in read_results_csv(path):
+            if attempts is not None and int(row["attempt"]) >= attempts:
+                continue
             row["method"] = f"{row['method']}@{commander}"
             rows.append(row)
     return rows
@@ -38,9 +41,10 @@ def main():
     parser.add_argument("drake", nargs="+")
     parser.add_argument("--labels", nargs=2, default=("legacy", "drake"),
                         metavar=("REFERENCE", "CANDIDATE"))
+    parser.add_argument("--attempts", type=int, default=None)
     args = parser.parse_args()
     ref, cand = args.labels
-    rows = load([args.legacy], ref) + load(args.drake, cand)
+    rows = load([args.legacy], ref, args.attempts) + load(args.drake, cand, args.attempts)
     methods = sorted({r["method"].split("@")[0] for r in rows})
     header = ["method", "trials", f"SR {ref}", f"SR {cand}", f"exits {ref}", f"exits {cand}"]
     header += [f"{label} {cand} - {ref} [95 %]" for _, label, _, _ in METRICS]
