@@ -25,6 +25,7 @@ from dct_drake.systems.diff_ik import (
     make_joint_interpolator,
 )
 from dct_drake.systems.drake_diff_ik import SAFETY_DISTANCE_M, DrakeDiffIkCommander
+from dct_drake.time_scaling import grasp_jacobian
 from dct_drake.work_cell import add_work_cell, make_commander_model
 
 CAP = math.pi / 3
@@ -467,11 +468,7 @@ def test_a_wrist_turn_beyond_the_cap_keeps_its_direction_on_the_drake_commander(
     v, _, q, _ = _drive(commander, scenario, [V] * 30)
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q[-1])
-    from pydrake.multibody.tree import JacobianWrtVariable
-
-    J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV,
-                                          plant.GetFrameByName(GRASP_FRAME), np.zeros(3),
-                                          plant.world_frame(), plant.world_frame())
+    J = grasp_jacobian(plant, context, plant.GetFrameByName(GRASP_FRAME))
     V_achieved = J @ v[-1]
     assert np.linalg.norm(V_achieved[3:]) < 0.005
     assert V_achieved[:3] @ V[:3] / (np.linalg.norm(V_achieved[:3]) * 1.74) > 0.999

@@ -217,10 +217,10 @@ def test_the_shrunk_twist_of_a_noisy_goal_at_rest_carries_less_noise_and_keeps_a
     assert 0.095 < np.mean(shrunk) <= 0.1 + 2e-3
 
 
-@pytest.mark.parametrize("shrink", [None, True])
+@pytest.mark.parametrize("shrink", [False, True])
 def test_the_stage_gives_the_shrunk_twist_only_when_the_scenario_asks(shrink):
-    """``goal_filter.twist_shrinkage: true`` puts the shrunk twist on ``V_WGoal``, which a
-    twist reader gets; unset, the estimate's own twist."""
+    """``goal_filter.twist_shrinkage: true`` (the default) puts the shrunk twist on
+    ``V_WGoal``, which a twist reader gets; false, the estimate's own twist."""
     scenario = _scenario("filtered")
     scenario = dc.replace(scenario, goal_filter=dc.replace(scenario.goal_filter,
                                                            twist_shrinkage=shrink))

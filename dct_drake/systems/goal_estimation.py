@@ -237,7 +237,7 @@ def add_goal_estimation(builder, *, estimator, goal_filter_config, perception, c
         capture_time=goal_capture_time(perception, control_rate_hz),
         make_filter=goal_filter_factory(goal_filter_config),
         every_tick=perception.mode == "ground_truth",
-        shrink_twist=bool(goal_filter_config.twist_shrinkage)))
+        shrink_twist=goal_filter_config.twist_shrinkage))
     builder.Connect(X_WGoal, goal.GetInputPort("X_WGoal"))
     corners = builder.AddNamedSystem("goal_keypoints", ModelKeypoints(X_TG=X_TG, p_TK=p_TK))
     builder.Connect(goal.GetOutputPort("X_WGoal_filtered"), corners.GetInputPort("X_WGoal"))
